@@ -1,0 +1,166 @@
+"""Clutter layout: drop a scene's objects above the workspace and let physics settle them.
+
+A trial's layout is a pure function of (suite, track, scene, trial, seed): the caller passes
+a Generator seeded from those. Objects are dropped in random order at random positions and
+orientations (60 % upright with a random yaw, 40 % uniformly random, so cups and bottles also
+lie on their sides), each released just above whatever it overlaps so that nothing starts
+interpenetrating. Physics runs until every object is at rest; objects that come to rest
+outside the workspace (rolled off, bounced out) are dropped again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from simbench.config import WorkspaceConfig
+from simbench.world import robot
+from simbench.world.scene import SceneModel
+
+UPRIGHT_PROBABILITY = 0.6
+SETTLE_CHUNK_S = 0.05  # check rest every 50 ms of simulated time
+MIN_SETTLE_S = 0.3  # objects must be watched long enough to be sure they stopped
+
+
+@dataclass(frozen=True)
+class LayoutResult:
+    """What settling achieved (for tests and the world benchmark)."""
+
+    sim_time: float  # simulated seconds until everything was at rest
+    redrops: int  # objects dropped again because they settled outside the workspace
+    max_speed: float  # fastest object point speed at the end (m/s)
+    max_penetration: float  # deepest object contact penetration at the end (m, >= 0)
+    outside: tuple[int, ...]  # objects still outside the workspace after all re-drops
+
+
+def reset_robot(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Arm at the observation pose, holding it, gripper open."""
+    ids = robot.RobotIds.from_model(model)
+    data.qpos[ids.arm_qpos_adr] = robot.HOME_QPOS
+    data.qvel[ids.arm_dof_adr] = 0.0
+    data.ctrl[ids.arm_actuators] = robot.HOME_QPOS
+    data.ctrl[ids.gripper_actuator] = robot.GRIPPER_MAX_OPENING
+    robot.set_finger_qpos(model, data, robot.GRIPPER_MAX_OPENING)
+
+
+def _random_quat(rng: np.random.Generator) -> np.ndarray:
+    if rng.random() < UPRIGHT_PROBABILITY:
+        yaw = rng.uniform(-np.pi, np.pi)
+        return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _rotated_extent(vertices: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Rotated vertices' (xy centre offset, z min, z max) in the object's parent frame."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    v = vertices @ rot.reshape(3, 3).T
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    return (lo[:2] + hi[:2]) / 2, float(lo[2]), float(hi[2])
+
+
+def drop_object(scene: SceneModel, data: mujoco.MjData, index: int, rng: np.random.Generator,
+                workspace: WorkspaceConfig, placed: list[tuple[np.ndarray, float, float]]) -> None:
+    """Pose object ``index`` above a random workspace point, clear of ``placed`` footprints.
+
+    ``placed`` holds (xy centre, radius, top z) of objects already dropped; the new object's
+    lowest point is released ``drop_height`` above the highest footprint it overlaps.
+    """
+    info = scene.info
+    obj = info.objects[index]
+    verts = scene.assets[index].visual.vertices
+    quat = _random_quat(rng)
+    centre_off, zmin, zmax = _rotated_extent(verts, quat)
+    radius = float(np.max(np.linalg.norm(verts, axis=1)))
+    half = np.asarray(workspace.size) / 2 - min(obj.radius, 0.4 * min(workspace.size))
+    xy = np.asarray(workspace.center) + rng.uniform(-half, half)
+    floor = info.table_height
+    for pxy, prad, ptop in placed:
+        if np.linalg.norm(pxy - xy) < prad + radius:
+            floor = max(floor, ptop)
+    z = floor + workspace.drop_height * rng.uniform(0.3, 1.0) - zmin
+    adr, dof = info.qpos_adr[index], info.dof_adr[index]
+    data.qpos[adr:adr + 3] = [xy[0] - centre_off[0], xy[1] - centre_off[1], z]
+    data.qpos[adr + 3:adr + 7] = quat
+    data.qvel[dof:dof + 6] = 0.0
+    placed.append((xy, radius, z + zmax))
+
+
+def object_speeds(scene: SceneModel, data: mujoco.MjData) -> np.ndarray:
+    """Upper bound of each object's point speed: |v| + |w| * radius (m/s)."""
+    info = scene.info
+    speeds = np.empty(len(info.objects))
+    for i, dof in enumerate(info.dof_adr):
+        v = data.qvel[dof:dof + 3]
+        w = data.qvel[dof + 3:dof + 6]
+        speeds[i] = np.linalg.norm(v) + np.linalg.norm(w) * max(info.objects[i].radius, 0.02)
+    return speeds
+
+
+def object_positions(scene: SceneModel, data: mujoco.MjData) -> np.ndarray:
+    """World positions of the object body origins, (N, 3)."""
+    return data.xpos[scene.info.body_ids].copy()
+
+
+def max_penetration(scene: SceneModel, data: mujoco.MjData) -> float:
+    """Deepest penetration among contacts that involve an object (m, >= 0)."""
+    g2o = scene.info.geom_object
+    deepest = 0.0
+    for c in data.contact[: data.ncon]:
+        if g2o[c.geom1] >= 0 or g2o[c.geom2] >= 0:
+            deepest = max(deepest, -float(c.dist))
+    return deepest
+
+
+def settle(scene: SceneModel, data: mujoco.MjData, workspace: WorkspaceConfig,
+           rng: np.random.Generator) -> LayoutResult:
+    """Drop every object and simulate until all rest inside the workspace.
+
+    Resets ``data`` first. Objects that settle outside the workspace are dropped again (up to
+    ``workspace.max_redrops`` rounds); the returned result says how long it took.
+    """
+    model = scene.model
+    mujoco.mj_resetData(model, data)
+    reset_robot(model, data)
+    n = len(scene.info.objects)
+    placed: list[tuple[np.ndarray, float, float]] = []
+    for i in rng.permutation(n):
+        drop_object(scene, data, int(i), rng, workspace, placed)
+    mujoco.mj_forward(model, data)
+
+    chunk = max(1, int(round(SETTLE_CHUNK_S / model.opt.timestep)))
+    sim_time, redrops, watched = 0.0, 0, 0.0
+    limit = workspace.settle_time * (1 + workspace.max_redrops)
+    outside: np.ndarray = np.zeros(n, dtype=bool)
+    while sim_time < limit:
+        mujoco.mj_step(model, data, nstep=chunk)
+        sim_time += chunk * model.opt.timestep
+        watched += chunk * model.opt.timestep
+        if watched < MIN_SETTLE_S or np.any(object_speeds(scene, data) > workspace.rest_speed):
+            continue
+        pos = object_positions(scene, data)
+        outside = ~workspace.contains(pos[:, :2]) | (pos[:, 2] < scene.info.table_height - 0.02)
+        if not outside.any() or redrops >= workspace.max_redrops * n:
+            break
+        # Re-drop the strays on top of the settled pile.
+        placed = [(pos[j, :2], scene.info.objects[j].radius, _top(scene, data, j)) for j in range(n)
+                  if not outside[j]]
+        for j in np.flatnonzero(outside):
+            drop_object(scene, data, int(j), rng, workspace, placed)
+            redrops += 1
+        mujoco.mj_forward(model, data)
+        watched = 0.0
+    return LayoutResult(
+        sim_time=sim_time, redrops=redrops, max_speed=float(object_speeds(scene, data).max(initial=0.0)),
+        max_penetration=max_penetration(scene, data), outside=tuple(int(j) for j in np.flatnonzero(outside)),
+    )
+
+
+def _top(scene: SceneModel, data: mujoco.MjData, index: int) -> float:
+    """Highest point of object ``index``'s visual mesh in the world (m)."""
+    verts = scene.assets[index].visual.vertices
+    rot = data.xmat[scene.info.body_ids[index]].reshape(3, 3)
+    return float((verts @ rot.T)[:, 2].max() + data.xpos[scene.info.body_ids[index]][2])
