@@ -1,0 +1,161 @@
+"""Detector registry: built-ins, installed plugins, and ``module:Class`` specs.
+
+``get_detector(spec, **kwargs)`` resolves ``spec`` in this order:
+
+1. a built-in name registered with ``@register(name)`` (modules in ``_BUILTIN_MODULES`` are
+   imported lazily on first lookup; ones that do not exist yet are skipped);
+2. an entry point named ``spec`` in the group ``simbench.detectors``, e.g. in a plugin's
+   ``pyproject.toml``: ``[project.entry-points."simbench.detectors"] mine = "pkg.mod:MyDet"``;
+3. ``"package.module:ClassName"``: import the module, take the attribute.
+
+The resolved class (or factory) is called with ``**kwargs``; the result must satisfy
+:class:`~simbench.detectors.base.DetectorLike`. Unknown specs raise
+:class:`UnknownDetectorError` naming the known detectors.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from importlib.metadata import EntryPoint, entry_points
+from typing import Any, TypeVar
+
+from simbench.detectors.base import DetectorLike
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "UnknownDetectorError",
+    "register",
+    "get_detector",
+    "list_detectors",
+]
+
+ENTRY_POINT_GROUP = "simbench.detectors"
+_BUILTIN_MODULES = ["simbench.detectors.oracle", "simbench.detectors.antipodal"]
+
+_REGISTRY: dict[str, Callable[..., Any]] = {}
+_builtins_loaded = False
+
+T = TypeVar("T")
+
+
+class UnknownDetectorError(ValueError):
+    """No built-in, plugin or importable ``module:Class`` matches the spec."""
+
+
+def register(name: str) -> Callable[[T], T]:
+    """Class decorator registering a built-in detector under ``name``.
+
+    Sets ``cls.name = name`` when the class has no name of its own. Registering a different
+    object under a taken name is an error; re-registering the same one is a no-op.
+    """
+
+    def deco(cls: T) -> T:
+        prev = _REGISTRY.get(name)
+        if prev is not None and prev is not cls and _qualname(prev) != _qualname(cls):
+            raise ValueError(f"detector name {name!r} already registered by {_qualname(prev)}")
+        if not getattr(cls, "name", ""):
+            cls.name = name  # type: ignore[attr-defined]
+        _REGISTRY[name] = cls  # type: ignore[assignment]
+        return cls
+
+    return deco
+
+
+def _qualname(obj: Any) -> str:
+    return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+
+
+def _import_optional(module: str) -> bool:
+    """Import ``module``; False if that exact module does not exist (other errors propagate)."""
+    try:
+        importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name != module:
+            raise
+        return False
+    return True
+
+
+def _load_builtins() -> None:
+    global _builtins_loaded
+    if not _builtins_loaded:
+        for module in _BUILTIN_MODULES:
+            _import_optional(module)
+        _builtins_loaded = True
+
+
+def _plugins() -> dict[str, EntryPoint]:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def _known_names() -> list[str]:
+    _load_builtins()
+    return sorted(set(_REGISTRY) | set(_plugins()))
+
+
+def _unknown(spec: str, why: str = "") -> UnknownDetectorError:
+    known = ", ".join(_known_names()) or "none"
+    reason = f" ({why})" if why else ""
+    return UnknownDetectorError(
+        f"unknown detector {spec!r}{reason}; known: {known}; or give 'package.module:Class'")
+
+
+def _resolve(spec: str) -> Callable[..., Any]:
+    _load_builtins()
+    if spec in _REGISTRY:
+        return _REGISTRY[spec]
+    plugin = _plugins().get(spec)
+    if plugin is not None:
+        return plugin.load()  # type: ignore[no-any-return]
+    module, sep, attr = spec.partition(":")
+    if not sep or not module or not attr:
+        raise _unknown(spec)
+    if not _import_optional(module):
+        raise _unknown(spec, f"no module {module!r}")
+    obj: Any = importlib.import_module(module)
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise _unknown(spec, f"module {module!r} has no {attr!r}")
+        obj = getattr(obj, part)
+    return obj  # type: ignore[no-any-return]
+
+
+def get_detector(spec: str, **kwargs: Any) -> DetectorLike:
+    """Instantiate the detector ``spec`` (built-in name, plugin name, or ``module:Class``)."""
+    factory = _resolve(spec)
+    if not callable(factory):
+        raise TypeError(f"detector {spec!r} resolved to non-callable {factory!r}")
+    det = factory(**kwargs)
+    missing = [a for a in ("name", "needs_privileged", "detect", "reset") if not hasattr(det, a)]
+    if missing or not callable(det.detect):
+        raise TypeError(
+            f"detector {spec!r} ({_qualname(type(det))}) lacks {', '.join(missing) or 'detect()'}; "
+            "subclass simbench.detectors.Detector")
+    return det  # type: ignore[no-any-return]
+
+
+def _first_doc_line(obj: Any) -> str:
+    doc = getattr(obj, "__doc__", None) or ""
+    for line in doc.strip().splitlines():
+        if line.strip():
+            return line.strip()
+    return ""
+
+
+def list_detectors() -> list[tuple[str, str]]:
+    """``(name, one-line description)`` for built-ins then plugins, each sorted by name.
+
+    The description is the first docstring line; a plugin that fails to load is listed with
+    the error instead.
+    """
+    _load_builtins()
+    rows = [(n, _first_doc_line(_REGISTRY[n])) for n in sorted(_REGISTRY)]
+    for name, ep in sorted(_plugins().items()):
+        if name in _REGISTRY:
+            continue
+        try:
+            rows.append((name, _first_doc_line(ep.load())))
+        except Exception as exc:  # noqa: BLE001 - listing must not die on one bad plugin
+            rows.append((name, f"(plugin {ep.value} failed to load: {type(exc).__name__}: {exc})"))
+    return rows
