@@ -265,7 +265,8 @@ class GraspSet:
         for col, name in ((DEPTH, "depth"), (HEIGHT, "height")):
             if (bad := a[:, col] < -WIDTH_TOL).any():
                 row, more = _first_rows(bad)
-                raise InvalidGraspError(f"grasp row {row}: negative {name} {a[row, col]:.4f} m{more}")
+                raise InvalidGraspError(
+                    f"grasp row {row}: negative {name} {a[row, col]:.4f} m{more}")
         return self
 
 
@@ -298,8 +299,9 @@ def grasp_to_tcp(grasp_pose_world: ArrayLike, depth: ArrayLike, pad_length: floa
         R_tcp = [ -z_g | y_g | x_g ]            (columns)
         p_tcp = t + (depth - pad_length / 2) · x_g
 
-    so the pads' front edges (the fingertips) reach ``p_tcp + (pad_length / 2)·z_tcp
-    = t + depth·x_g``. ``det R_tcp = +1`` whenever ``det R_g = +1``.
+    so the pads' front edges (the fingertips) reach ``p_tcp + (pad_length/2)·z_tcp =
+    t + depth·x_g``; ``det R_tcp = +1`` whenever ``det R_g = +1``. ``pad_length`` is the pad
+    extent along the approach axis (``simbench.world.robot.PAD_LENGTH`` for the bundled model).
     """
     g = _as_poses(grasp_pose_world)
     x, y, z = g[..., :3, 0], g[..., :3, 1], g[..., :3, 2]
@@ -312,7 +314,8 @@ def grasp_to_tcp(grasp_pose_world: ArrayLike, depth: ArrayLike, pad_length: floa
 def tcp_to_grasp(tcp_pose_world: ArrayLike, depth: ArrayLike, pad_length: float) -> FloatArray:
     """Inverse of :func:`grasp_to_tcp`.
 
-    ``x_g = z_tcp``, ``y_g = y_tcp``, ``z_g = −x_tcp``, ``t = p_tcp − (depth − pad_length/2)·z_tcp``.
+    ``x_g = z_tcp``, ``y_g = y_tcp``, ``z_g = −x_tcp`` and
+    ``t = p_tcp − (depth − pad_length/2)·z_tcp``.
     """
     c = _as_poses(tcp_pose_world)
     xt, yt, zt = c[..., :3, 0], c[..., :3, 1], c[..., :3, 2]

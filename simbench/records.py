@@ -124,6 +124,7 @@ class EpisodeRecord:
 
 
 def _schema(cls: type) -> dict[str, str]:
+    # Field annotations are strings here (``from __future__ import annotations``).
     kinds = {"str": "object", "int": "int64", "float": "float64", "bool": "bool"}
     return {f.name: kinds[str(f.type)] for f in fields(cls)}
 
@@ -149,10 +150,9 @@ def _conform(df: pd.DataFrame, schema: Mapping[str, str], required: Iterable[str
     known = [c for c in schema if c in df.columns]
     extra = [c for c in df.columns if c not in schema]
     out = df.loc[:, known + extra].copy()
-    for c in known:
-        out[c] = out[c].astype(str) if schema[c] == "object" else out[c].astype(schema[c])
-        if schema[c] == "object":
-            out[c] = out[c].astype(object)
+    for c in known:  # strings stay plain Python str in an object column on any pandas
+        dtype = schema[c]
+        out[c] = out[c].astype(str).astype(object) if dtype == "object" else out[c].astype(dtype)
     return out.reset_index(drop=True)
 
 

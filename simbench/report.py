@@ -16,9 +16,9 @@ the success rate and the declutter rate. Percentages carry one decimal everywher
 
 from __future__ import annotations
 
-from html import escape as _esc
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from html import escape as _esc
 
 import pandas as pd
 
@@ -176,9 +176,9 @@ def _tex_block(groups: Sequence[Group]) -> list[str]:
 def _tex(sections: Sequence[tuple[str | None, Sequence[Group]]], title: str | None,
          caption: str) -> str:
     width = max(len(g) for _, g in sections) * len(METRIC_HEADER)
-    cap = ". ".join(x.rstrip(".") for x in (title, caption) if x) + "." if (title or caption) else ""
+    cap = ". ".join(x.rstrip(".") for x in (title, caption) if x)
     out = [r"\begin{table}[t]", r"\centering"]
-    out += [rf"\caption{{{_tex_escape(cap)}}}"] if cap else []
+    out += [rf"\caption{{{_tex_escape(cap)}.}}"] if cap else []
     out += [rf"\begin{{tabular}}{{l{'r' * width}}}", r"\toprule"]
     for i, (heading, groups) in enumerate(sections):
         if i:

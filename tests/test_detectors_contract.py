@@ -18,8 +18,8 @@ from simbench.detectors import (
     get_detector,
     list_detectors,
     register,
+    registry,
 )
-from simbench.detectors import registry
 from simbench.grasps import GraspSet
 
 H, W = 4, 6
@@ -102,7 +102,8 @@ def test_register_and_get_builtin(clean_registry) -> None:
     assert cls is Constant and Constant.name == "constant"
     det = get_detector("constant", score=0.3)
     assert isinstance(det, Constant) and det.score == 0.3
-    assert list_detectors() == [("constant", "Always proposes one top-down grasp at the image centre.")]
+    desc = "Always proposes one top-down grasp at the image centre."
+    assert list_detectors() == [("constant", desc)]
     register("constant")(Constant)  # same class again: fine
     with pytest.raises(ValueError, match="already registered"):
         register("constant")(type("Other", (Constant,), {}))
@@ -128,7 +129,8 @@ def test_entry_point_plugin(clean_registry, monkeypatch) -> None:
     mod = types.ModuleType("simbench_fake_plugin")
     mod.Plugin = Constant
     monkeypatch.setitem(sys.modules, "simbench_fake_plugin", mod)
-    ep = EntryPoint(name="mine", value="simbench_fake_plugin:Plugin", group=registry.ENTRY_POINT_GROUP)
+    ep = EntryPoint(name="mine", value="simbench_fake_plugin:Plugin",
+                    group=registry.ENTRY_POINT_GROUP)
     monkeypatch.setattr(registry, "entry_points", lambda group: [ep] if group == ep.group else [])
     assert isinstance(get_detector("mine", score=0.5), Constant)
     assert [n for n, _ in list_detectors()] == ["mine"]

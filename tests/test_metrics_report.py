@@ -10,9 +10,9 @@ import pandas as pd
 import pytest
 
 from simbench.metrics import (
-    drop_gate,
     completion_rate,
     declutter_rate,
+    drop_gate,
     one_sided_drop_test,
     outcome_counts,
     scene_table,

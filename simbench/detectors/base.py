@@ -64,17 +64,19 @@ class Privileged:
     table_height: float
 
     def __post_init__(self) -> None:
-        n = len(self.object_ids)
-        _check(self.clean_depth.ndim == 2, f"clean_depth must be (H, W), got {self.clean_depth.shape}")
-        _check(self.segmentation.shape == self.clean_depth.shape,
-               f"segmentation {self.segmentation.shape} != depth {self.clean_depth.shape}")
-        _check(self.object_poses.shape == (n, 4, 4), f"object_poses must be ({n}, 4, 4), got {self.object_poses.shape}")
-        for name, seq in (("object_names", self.object_names), ("object_meshes", self.object_meshes),
-                          ("object_kinds", self.object_kinds)):
+        n, shape = len(self.object_ids), self.clean_depth.shape
+        _check(len(shape) == 2, f"clean_depth must be (H, W), got {shape}")
+        _check(self.segmentation.shape == shape,
+               f"segmentation {self.segmentation.shape} != depth {shape}")
+        _check(self.object_poses.shape == (n, 4, 4),
+               f"object_poses must be ({n}, 4, 4), got {self.object_poses.shape}")
+        per_object = (("object_names", self.object_names), ("object_meshes", self.object_meshes),
+                      ("object_kinds", self.object_kinds))
+        for name, seq in per_object:
             _check(len(seq) == n, f"{name} has {len(seq)} entries, object_ids has {n}")
 
     def index_of(self, object_id: int) -> int:
-        """Position in the per-object sequences of scene object ``object_id`` (KeyError if absent)."""
+        """Position of scene object ``object_id`` in the per-object fields (KeyError if absent)."""
         hits = np.flatnonzero(np.asarray(self.object_ids) == object_id)
         if hits.size == 0:
             raise KeyError(f"object id {object_id} not in the workspace")
@@ -103,7 +105,8 @@ class Observation:
         _check(self.rgb.ndim == 3 and self.rgb.shape[2] == 3 and self.rgb.dtype == np.uint8,
                f"rgb must be (H, W, 3) uint8, got {self.rgb.shape} {self.rgb.dtype}")
         _check(self.depth.shape == self.rgb.shape[:2] and self.depth.dtype == np.float32,
-               f"depth must be {self.rgb.shape[:2]} float32, got {self.depth.shape} {self.depth.dtype}")
+               f"depth must be {self.rgb.shape[:2]} float32, "
+               f"got {self.depth.shape} {self.depth.dtype}")
         _check(np.shape(self.K) == (3, 3), f"K must be (3, 3), got {np.shape(self.K)}")
         _check(np.shape(self.world_T_cam) == (4, 4),
                f"world_T_cam must be (4, 4), got {np.shape(self.world_T_cam)}")
