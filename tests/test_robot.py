@@ -86,6 +86,11 @@ def test_tcp_and_camera_frames(model: mujoco.MjModel) -> None:
     np.testing.assert_allclose(-rc[:, 2], rt[:, 2], atol=1e-6)  # view axis = approach
     np.testing.assert_allclose(rc[:, 0], rt[:, 1], atol=1e-6)  # image right = closing axis
     np.testing.assert_allclose(rc[:, 1], rt[:, 0], atol=1e-6)  # image up = tcp x
+    pads = data.geom_xpos[ids.pad_geoms]
+    np.testing.assert_allclose(pads.mean(axis=0), data.site_xpos[ids.tcp_site], atol=1e-9)
+    np.testing.assert_allclose(model.geom_size[ids.pad_geoms, 2], robot.PAD_LENGTH / 2)
+    np.testing.assert_allclose(model.geom_size[ids.pad_geoms, 0], robot.PAD_WIDTH / 2)
+    assert robot.TCP_OFFSET + robot.PAD_LENGTH / 2 == pytest.approx(robot.FINGERTIP_OFFSET)
     assert model.cam_fovy[ids.wrist_camera] == pytest.approx(np.rad2deg(2 * np.arctan(240 / 615)), abs=0.05)
 
 

@@ -4,8 +4,9 @@
 
   Sources of numbers
   - Kinematics: Franka Control Interface documentation, modified (Craig) DH table:
-      d1=0.333, d3=0.316, a3=0.0825 (row 4), a4=-0.0825 (row 5), d5=0.384, a6=0.088 (row 7),
-      flange d=0.107; alphas 0,-pi/2,pi/2,pi/2,-pi/2,pi/2,pi/2.
+      d1=0.333, d3=0.316, d5=0.384, flange d=0.107; a=0.0825 (row 4), a=-0.0825 (row 5),
+      a=0.088 (row 7); alphas 0,-pi/2,pi/2,pi/2,-pi/2,pi/2,pi/2 (rows 1..7). In each row a
+      and alpha act before the row's joint rotation (Craig's a_{i-1}, alpha_{i-1}).
     Body i frame = RotX(alpha) TransX(a) RotZ(q_i) TransZ(d), so each body below has
       pos  = RotX(alpha) * (a, 0, d)   and   quat = RotX(alpha),
     with the hinge on the body's z axis (RotZ and TransZ commute).
@@ -46,9 +47,10 @@
     removes most of the soft-contact "creep" that lets a held object slide out of a grasp.
     noslip_iterations=5: a post-solve projection that removes the residual tangential drift that
     soft constraints still allow; cheap, and only active where there is friction.
-    Measured with the 0.5 kg box hold of tests/test_gripper.py: with these settings the box
-    moves 0.4 mm in the grasp over lift + 2 s hold; pyramidal cones give 4.4 mm and a grip that
-    chatters; impratio=1 with noslip off gives 2.1 mm.
+    Measured with the 0.5 kg box hold of tests/test_gripper.py (box motion in the TCP frame,
+    during the 20 cm lift / then during the 2 s hold): these settings 0.43 / 0.00 mm;
+    noslip off 0.44 / 0.07 mm; impratio=1 and noslip off 0.69 / 0.68 mm (steady creep);
+    pyramidal cones 1.85 / 2.55 mm with a chattering grip.
   -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"
           noslip_iterations="5"/>

@@ -112,7 +112,10 @@ def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
 
 
 def robot_spec() -> mujoco.MjSpec:
-    """A fresh, editable spec of the robot (the scene builder adds table, bin, objects)."""
+    """A fresh, editable spec of the robot (the scene builder adds table, bin, objects).
+
+    The MJCF sets ``<compiler angle="radian">``: angles added to this spec are radians.
+    """
     if not ROBOT_XML.is_file():
         raise FileNotFoundError(f"robot MJCF not found at {ROBOT_XML} (expected a source checkout)")
     return mujoco.MjSpec.from_file(str(ROBOT_XML))
@@ -123,16 +126,18 @@ def gripper_opening(model: mujoco.MjModel, data: mujoco.MjData) -> float:
 
     Uses ``data.geom_xpos`` / ``data.site_xmat``, so call after ``mj_forward`` / ``mj_step``.
     """
-    ids = RobotIds.from_model(model)
-    y_axis = data.site_xmat[ids.tcp_site].reshape(3, 3)[:, 1]
-    left, right = data.geom_xpos[ids.pad_geoms[0]], data.geom_xpos[ids.pad_geoms[1]]
-    half_thickness = model.geom_size[ids.pad_geoms, 1]  # pad box half-size along its normal
-    return float(np.dot(left - right, y_axis) - half_thickness.sum())
+    tcp = _id(model, mujoco.mjtObj.mjOBJ_SITE, TCP_SITE)
+    pads = [_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in PAD_GEOMS]
+    y_axis = data.site_xmat[tcp].reshape(3, 3)[:, 1]
+    half_thickness = model.geom_size[pads, 1]  # pad box half-size along its face normal
+    gap = np.dot(data.geom_xpos[pads[0]] - data.geom_xpos[pads[1]], y_axis)
+    return float(gap - half_thickness.sum())
 
 
 def set_finger_qpos(model: mujoco.MjModel, data: mujoco.MjData, opening: float) -> None:
     """Place both fingers (qpos only) at ``opening`` metres; clipped to the stroke."""
-    ids = RobotIds.from_model(model)
     q = float(np.clip(opening, 0.0, GRIPPER_MAX_OPENING)) / 2.0
-    data.qpos[ids.finger_qpos_adr] = q
-    data.qvel[ids.finger_dof_adr] = 0.0
+    for name in FINGER_JOINTS:
+        j = _id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        data.qpos[model.jnt_qposadr[j]] = q
+        data.qvel[model.jnt_dofadr[j]] = 0.0
