@@ -54,7 +54,7 @@ def _ik(model: mujoco.MjModel, ids: robot.RobotIds, pos: np.ndarray, rot: np.nda
 def _run(model: mujoco.MjModel, data: mujoco.MjData, ids: robot.RobotIds, seconds: float,
          q_from: np.ndarray | None = None, q_to: np.ndarray | None = None) -> None:
     """Step for ``seconds``; if given, move the arm targets q_from -> q_to (smoothstep, 80 %)."""
-    n = int(round(seconds / model.opt.timestep))
+    n = round(seconds / model.opt.timestep)
     for i in range(n):
         if q_from is not None and q_to is not None:
             s = min(1.0, (i + 1) / (0.8 * n))

@@ -122,7 +122,7 @@ def test_position_servos_track_steps(model: mujoco.MjModel) -> None:
     """A 0.2 rad step on each joint settles (within 5 %) in 1 s with < 10 % overshoot."""
     data = mujoco.MjData(model)
     ids = robot.RobotIds.from_model(model)
-    n = int(round(1.0 / model.opt.timestep))
+    n = round(1.0 / model.opt.timestep)
     for j in range(7):
         mujoco.mj_resetData(model, data)
         q0 = robot.HOME_QPOS.copy()
