@@ -82,7 +82,7 @@ class PickPlaceExecutor:
         self.home_tcp = self.ik.tcp_pose(robot.HOME_QPOS)
         self.bin_pose = pose(self.home_tcp[:3, :3], np.array(
             [bin_center[0], bin_center[1], bin_rim_height + self.config.bin_clearance]))
-        self.pad_geoms = [robot.finger_geoms(model, side) for side in ("left", "right")]
+        self.pad_geoms = [{int(self.ids.pad_geoms[0])}, {int(self.ids.pad_geoms[1])}]
         self.timings = Timings()
 
     # -- low level --------------------------------------------------------------------------
