@@ -4,17 +4,21 @@ A self-contained scene: a camera 0.5 m above a table top (z = 0) looking straigh
 an opaque box, a transparent cylinder (alpha 0.3, group 2, with a group-3 collision twin),
 a glossy sphere, a tilted glossy plate, a 3 mm marker sphere and a collision-only box.
 """
+# ruff: noqa: I001  (simbench must be imported before mujoco: it sets MUJOCO_GL=egl)
 from __future__ import annotations
 
-import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco creates a GL context)
-
+import simbench  # noqa: F401
 import mujoco
 import numpy as np
 import pytest
 
 from simbench.sensing.camera import Intrinsics, RGBDCamera, camera_pose_opencv
-from simbench.sensing.pointcloud import (depth_to_points, depth_to_valid_points,
-                                         normals_from_depth, transform_points)
+from simbench.sensing.pointcloud import (
+    depth_to_points,
+    depth_to_valid_points,
+    normals_from_depth,
+    transform_points,
+)
 
 W, H = 640, 480
 CAM_POS = np.array([0.02, -0.01, 0.5])
@@ -66,7 +70,7 @@ def _world_to_pixel(frame, p_world: np.ndarray) -> np.ndarray:
 
 
 def test_intrinsics_from_fovy_match_the_rendered_camera(scene):
-    _, _, cam, frame = scene
+    frame = scene[3]
     ref = Intrinsics.from_fovy(np.deg2rad(58.0), W, H)
     assert ref.cx == (W - 1) / 2 and ref.cy == (H - 1) / 2
     assert ref.fx == ref.fy == pytest.approx(H / (2 * np.tan(np.deg2rad(29.0))))

@@ -22,15 +22,15 @@ The depth and segmentation passes of ``mujoco.Renderer`` turn on segmentation re
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Sequence
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Intrinsics", "RGBDFrame", "RGBDCamera", "camera_pose_opencv", "MJ_TO_CV"]
+__all__ = ["MJ_TO_CV", "Intrinsics", "RGBDCamera", "RGBDFrame", "camera_pose_opencv"]
 
 # MuJoCo camera axes: x right, y up, looking along −z. OpenCV: x right, y down, z forward.
 MJ_TO_CV: NDArray[np.float64] = np.diag([1.0, -1.0, -1.0])
@@ -164,7 +164,11 @@ class RGBDCamera:
         self._has_transparent = bool(np.any(model.geom_group == _TRANSPARENT_GROUP))
         self._opt_all = _option(_VISIBLE_GROUPS)
         self._opt_bg = _option(_BACKGROUND_GROUPS)
-        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        try:
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
+        except mujoco.FatalError as exc:  # typically no GL backend: mujoco imported first
+            raise RuntimeError(f"cannot create an OpenGL context ({exc}); import simbench before "
+                               "mujoco or set MUJOCO_GL=egl in the environment") from exc
         self._far = float(model.vis.map.zfar * model.stat.extent)
         # The frustum depends on the model only; read it once from a scene update.
         self._renderer.update_scene(mujoco.MjData(model), self.cam_id, self._opt_all)
@@ -223,7 +227,7 @@ class RGBDCamera:
         """Free the renderer's GL resources (idempotent)."""
         self._renderer.close()
 
-    def __enter__(self) -> RGBDCamera:
+    def __enter__(self) -> RGBDCamera:  # noqa: PYI034
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

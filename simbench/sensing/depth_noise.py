@@ -20,8 +20,9 @@ Suite file layout (all tables optional; unknown keys are errors)::
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +33,7 @@ from simbench.sensing.noise_opaque import D435Params, apply_d435
 from simbench.sensing.noise_specular import SpecularParams, specular_holes
 from simbench.sensing.noise_transparent import TransparentParams, transparent_depth
 
-__all__ = ["MODELS", "MATERIAL_KINDS", "DepthNoiseConfig", "DepthNoise"]
+__all__ = ["MATERIAL_KINDS", "MODELS", "DepthNoise", "DepthNoiseConfig"]
 
 MODELS = ("none", "d435", "transparent", "specular")
 MATERIAL_KINDS = ("general", "glossy", "transparent")

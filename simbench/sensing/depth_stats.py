@@ -11,7 +11,7 @@ For a group of pixels G with valid clean depth, with ``e = noisy − clean``:
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import cv2
 import numpy as np

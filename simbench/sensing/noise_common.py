@@ -3,14 +3,15 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from typing import Any, Mapping, TypeVar
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtr
 
-__all__ = ["params_from_dict", "smooth_field", "smooth_uniform", "child_rngs", "mask_bbox"]
+__all__ = ["child_rngs", "mask_bbox", "params_from_dict", "smooth_field", "smooth_uniform"]
 
 P = TypeVar("P")
 
@@ -18,7 +19,8 @@ P = TypeVar("P")
 def params_from_dict(cls: type[P], d: Mapping[str, Any] | None, where: str = "") -> P:
     """Build the parameter dataclass ``cls`` from a (TOML) table, rejecting unknown keys.
 
-    Lists become tuples for tuple-typed fields; values are checked by ``cls.__post_init__``.
+    Types are checked per field (ints are accepted for floats, lists become tuples); value
+    ranges are checked by ``cls.__post_init__``.
     """
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls!r} is not a dataclass")
@@ -30,18 +32,36 @@ def params_from_dict(cls: type[P], d: Mapping[str, Any] | None, where: str = "")
         raise ValueError(f"{name}: unknown parameter(s) {', '.join(unknown)}; "
                          f"known: {', '.join(sorted(fields))}")
     hints = typing.get_type_hints(cls)
-    kwargs: dict[str, Any] = {}
-    for key, value in d.items():
-        hint = hints.get(key)
-        if typing.get_origin(hint) is tuple and isinstance(value, list):
-            value = tuple(value)
-        elif hint is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        kwargs[key] = value
+    kwargs = {key: _coerce(value, hints[key], f"{name}.{key}") for key, value in d.items()}
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: {exc}") from None
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _coerce(value: Any, hint: Any, where: str) -> Any:
+    """Check ``value`` against a field type (float, int, bool, str, tuple[float, ...])."""
+    if hint is float:
+        if not _is_number(value):
+            raise ValueError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ValueError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if typing.get_origin(hint) is tuple:
+        if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
+            raise ValueError(f"{where}: expected a list of numbers, got {value!r}")
+        return tuple(float(v) for v in value)
+    return value
 
 
 def child_rngs(rng: np.random.Generator, n: int) -> list[np.random.Generator]:

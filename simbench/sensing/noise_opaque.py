@@ -23,8 +23,9 @@ Effects, applied in this order to the geometry the sensor sees:
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import cv2
 import numpy as np
@@ -32,8 +33,14 @@ from numpy.typing import NDArray
 
 from simbench.sensing.noise_common import params_from_dict, smooth_field
 
-__all__ = ["D435Params", "apply_d435", "axial_rms", "stereo_shadow_mask", "left_band_mask",
-           "edge_band"]
+__all__ = [
+    "D435Params",
+    "apply_d435",
+    "axial_rms",
+    "edge_band",
+    "left_band_mask",
+    "stereo_shadow_mask",
+]
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,9 @@ as seen in D435 captures of glossy objects; ClearGrasp and DREDS describe the sa
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
