@@ -141,6 +141,7 @@ class RGBDCamera:
 
     ``geom_object``: (ngeom,) int, object index of each geom or −1 (``SceneInfo.geom_object``).
     ``object_kinds`` is optional and only kept for callers (``self.object_kinds``).
+    ``shadows`` toggles shadow mapping in the colour pass (depth and segmentation never use it).
     Passes per frame: colour, depth, segmentation (one scene update, groups 0–2) and
     background depth (groups 0–1; skipped and copied from ``depth`` when the model has no
     group-2 geoms). Use as a context manager or call :meth:`close`.
@@ -148,7 +149,7 @@ class RGBDCamera:
 
     def __init__(self, model: mujoco.MjModel, geom_object: NDArray[np.integer], *,
                  object_kinds: Sequence[str] | None = None, camera: str | int = "wrist",
-                 width: int = 640, height: int = 480) -> None:
+                 width: int = 640, height: int = 480, shadows: bool = True) -> None:
         geom_object = np.asarray(geom_object)
         if geom_object.shape != (model.ngeom,):
             raise ValueError(f"geom_object must have shape ({model.ngeom},), got {geom_object.shape}")
@@ -170,6 +171,9 @@ class RGBDCamera:
             raise RuntimeError(f"cannot create an OpenGL context ({exc}); import simbench before "
                                "mujoco or set MUJOCO_GL=egl in the environment") from exc
         self._far = float(model.vis.map.zfar * model.stat.extent)
+        # Shadow maps dominate the colour pass on software GL (~150 ms of ~200 ms per frame with
+        # two 4096² shadow maps on llvmpipe); shadows=False trades them for speed.
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(shadows)
         # The frustum depends on the model only; read it once from a scene update.
         self._renderer.update_scene(mujoco.MjData(model), self.cam_id, self._opt_all)
         if self._renderer.scene.camera[0].orthographic:
