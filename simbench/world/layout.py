@@ -5,7 +5,8 @@ a Generator seeded from those. Objects are dropped in random order at random pos
 orientations (60 % upright with a random yaw, 40 % uniformly random, so cups and bottles also
 lie on their sides), each released just above whatever it overlaps so that nothing starts
 interpenetrating. Physics runs until every object is at rest; objects that come to rest
-outside the workspace (rolled off, bounced out) are dropped again.
+outside the workspace (rolled off, bounced out) or wedged more than 2 mm into another object
+(a glass fallen into a glass) are dropped again.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from simbench.world.scene import SceneModel
 UPRIGHT_PROBABILITY = 0.6
 SETTLE_CHUNK_S = 0.05  # check rest every 50 ms of simulated time
 MIN_SETTLE_S = 0.3  # objects must be watched long enough to be sure they stopped
+MAX_PENETRATION = 0.002  # m: deeper object contacts at rest make the upper object drop again
+DROP_CANDIDATES = 12  # random drop points tried per object; the least-piled one is used
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,7 @@ class LayoutResult:
     redrops: int  # objects dropped again because they settled outside the workspace
     max_speed: float  # fastest object point speed at the end (m/s)
     max_penetration: float  # deepest object contact penetration at the end (m, >= 0)
-    outside: tuple[int, ...]  # objects still outside the workspace after all re-drops
+    outside: tuple[int, ...]  # objects still outside the workspace (or wedged) after all re-drops
 
 
 def reset_robot(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -53,35 +56,41 @@ def _random_quat(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _rotated_extent(vertices: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Rotated vertices' (xy centre offset, z min, z max) in the object's parent frame."""
+def _rotated_extent(vertices: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+    """Rotated vertices' xy-box centre offset, z min, z max and xy footprint radius."""
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, quat)
     v = vertices @ rot.reshape(3, 3).T
     lo, hi = v.min(axis=0), v.max(axis=0)
-    return (lo[:2] + hi[:2]) / 2, float(lo[2]), float(hi[2])
+    centre = (lo[:2] + hi[:2]) / 2
+    radius = float(np.max(np.linalg.norm(v[:, :2] - centre, axis=1)))
+    return centre, float(lo[2]), float(hi[2]), radius
 
 
 def drop_object(scene: SceneModel, data: mujoco.MjData, index: int, rng: np.random.Generator,
                 workspace: WorkspaceConfig, placed: list[tuple[np.ndarray, float, float]]) -> None:
     """Pose object ``index`` above a random workspace point, clear of ``placed`` footprints.
 
-    ``placed`` holds (xy centre, radius, top z) of objects already dropped; the new object's
-    lowest point is released ``drop_height`` above the highest footprint it overlaps.
+    ``placed`` holds (xy centre, footprint radius, top z) of objects already dropped. Of
+    ``DROP_CANDIDATES`` random points the one with the lowest pile under it is used (the
+    scene stays cluttered but no tower builds up), and the object's lowest point is released
+    a little above the highest footprint it overlaps, so nothing starts interpenetrating.
     """
     info = scene.info
-    obj = info.objects[index]
     verts = scene.assets[index].visual.vertices
     quat = _random_quat(rng)
-    centre_off, zmin, zmax = _rotated_extent(verts, quat)
-    radius = float(np.max(np.linalg.norm(verts, axis=1)))
-    half = np.asarray(workspace.size) / 2 - min(obj.radius, 0.4 * min(workspace.size))
-    xy = np.asarray(workspace.center) + rng.uniform(-half, half)
-    floor = info.table_height
-    for pxy, prad, ptop in placed:
-        if np.linalg.norm(pxy - xy) < prad + radius:
-            floor = max(floor, ptop)
-    z = floor + workspace.drop_height * rng.uniform(0.3, 1.0) - zmin
+    centre_off, zmin, zmax, radius = _rotated_extent(verts, quat)
+    half = np.maximum(np.asarray(workspace.size) / 2 - radius, 0.02)
+    best: tuple[float, np.ndarray] | None = None
+    for xy in np.asarray(workspace.center) + rng.uniform(-half, half, size=(DROP_CANDIDATES, 2)):
+        floor = info.table_height
+        for pxy, prad, ptop in placed:
+            if np.linalg.norm(pxy - xy) < prad + radius:
+                floor = max(floor, ptop)
+        if best is None or floor < best[0] - 1e-9:
+            best = (floor, xy)
+    floor, xy = best
+    z = floor + workspace.drop_height * rng.uniform(0.2, 1.0) - zmin
     adr, dof = info.qpos_adr[index], info.dof_adr[index]
     data.qpos[adr:adr + 3] = [xy[0] - centre_off[0], xy[1] - centre_off[1], z]
     data.qpos[adr + 3:adr + 7] = quat
@@ -103,6 +112,26 @@ def object_speeds(scene: SceneModel, data: mujoco.MjData) -> np.ndarray:
 def object_positions(scene: SceneModel, data: mujoco.MjData) -> np.ndarray:
     """World positions of the object body origins, (N, 3)."""
     return data.xpos[scene.info.body_ids].copy()
+
+
+def wedged_objects(scene: SceneModel, data: mujoco.MjData, tolerance: float = MAX_PENETRATION) -> np.ndarray:
+    """Objects penetrating another object (or the table) deeper than ``tolerance``.
+
+    Of two interpenetrating objects the upper one is returned: it is the one that fell into
+    the other (typically a glass dropped into a glass) and the one to drop again.
+    """
+    g2o = scene.info.geom_object
+    z = data.xpos[scene.info.body_ids][:, 2]
+    bad = np.zeros(len(scene.info.objects), dtype=bool)
+    for c in data.contact[: data.ncon]:
+        if c.dist >= -tolerance:
+            continue
+        a, b = int(g2o[c.geom1]), int(g2o[c.geom2])
+        if a >= 0 and b >= 0:
+            bad[a if z[a] >= z[b] else b] = True
+        elif a >= 0 or b >= 0:
+            bad[max(a, b)] = True
+    return bad
 
 
 def max_penetration(scene: SceneModel, data: mujoco.MjData) -> float:
@@ -139,13 +168,17 @@ def settle(scene: SceneModel, data: mujoco.MjData, workspace: WorkspaceConfig,
         mujoco.mj_step(model, data, nstep=chunk)
         sim_time += chunk * model.opt.timestep
         watched += chunk * model.opt.timestep
-        if watched < MIN_SETTLE_S or np.any(object_speeds(scene, data) > workspace.rest_speed):
-            continue
         pos = object_positions(scene, data)
         outside = ~workspace.contains(pos[:, :2]) | (pos[:, 2] < scene.info.table_height - 0.02)
+        resting = not np.any(object_speeds(scene, data) > workspace.rest_speed)
+        if resting and watched >= MIN_SETTLE_S:
+            outside |= wedged_objects(scene, data)
+            if not outside.any():
+                break
+        # Strays are dropped again at once (no need to wait for a rolling can to stop), on
+        # top of the others; after max_redrops rounds per object we give up and report them.
         if not outside.any() or redrops >= workspace.max_redrops * n:
-            break
-        # Re-drop the strays on top of the settled pile.
+            continue
         placed = [(pos[j, :2], scene.info.objects[j].radius, _top(scene, data, j)) for j in range(n)
                   if not outside[j]]
         for j in np.flatnonzero(outside):

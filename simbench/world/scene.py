@@ -24,6 +24,8 @@ from simbench.world.objects import FAMILIES, ObjectAsset, add_object_to_spec, ma
 # on the floor behind the robot, far from the arm's reach and the camera's view.
 PARK_ORIGIN = np.array([-1.2, -1.0])
 PARK_SPACING = 0.25
+ROLLING_FRICTION = 2e-4  # m, see _add_rolling_resistance
+CONTACT_TIMECONST = 0.008  # s; >= 2 timesteps (2 ms) keeps the contact stable
 
 
 @dataclass(frozen=True)
@@ -118,10 +120,27 @@ def build_scene(suite: Suite, track: str, scene: int) -> SceneModel:
     _add_environment(spec, suite)
     for i, asset in enumerate(assets):
         park = np.array([PARK_ORIGIN[0], PARK_ORIGIN[1] + PARK_SPACING * i, -suite.table.legs_height + 0.2])
-        add_object_to_spec(spec, asset, body_name=f"obj{i}", pos=park, quat=np.array([1.0, 0, 0, 0]))
+        body = add_object_to_spec(spec, asset, body_name=f"obj{i}", pos=park, quat=np.array([1.0, 0, 0, 0]))
+        _add_rolling_resistance(body)
     model = spec.compile()
     info = _scene_info(model, suite, track, scene, assets)
     return SceneModel(model=model, spec=spec, info=info, assets=assets)
+
+
+def _add_rolling_resistance(body: mujoco.MjsBody) -> None:
+    """Give an object's collision geoms rolling friction (condim 6).
+
+    Without it a lying can or a bowl on its rim rolls or wobbles for ever on a perfect
+    plane. 2e-4 m of rolling friction (torque = 2e-4 m × normal force) is a rolling-resistance
+    coefficient of ~0.005 at a 4 cm radius: hard plastic/glass on a wooden table.
+    """
+    for geom in body.geoms:
+        if geom.group == 3:
+            geom.condim = 6
+            geom.friction = [geom.friction[0], geom.friction[1], ROLLING_FRICTION]
+            # Stiffer than MuJoCo's default 0.02 s time constant: thin vessel walls wedged
+            # into each other (a glass fallen into a glass) otherwise sink several mm.
+            geom.solref = [CONTACT_TIMECONST, 1.0]
 
 
 def _add_environment(spec: mujoco.MjSpec, suite: Suite) -> None:
