@@ -65,3 +65,58 @@ def bench_world(suite_name: str, track: str, scene: int, repeats: int = 20) -> s
         f"  full observation            {t_obs * 1e3:9.1f} ms  (render + noise)",
     ]
     return "\n".join(lines)
+
+
+def bench_depth(suite_name: str, scenes: int = 7, seed: int = 0) -> str:
+    """Depth realism over the suite's first scenes per track, from the initial wrist view.
+
+    Per track: the fraction of transparent-object pixels whose noisy depth is invalid or off
+    by more than 1 cm (target >= 60 %), the same for opaque (general + glossy) object pixels
+    (target <= 5 %), and the RMS error on background (table) interiors against the D435
+    formula z^2 * subpixel / (f * baseline) at the same mean depth (target within 2x).
+    """
+    from simbench.episode import SceneRuntime, _State, observe
+    from simbench.sensing.depth_stats import depth_error_stats
+    from simbench.sensing.noise_opaque import axial_rms
+    from simbench.world.trial import start_trial
+
+    suite = load_suite(suite_name)
+    lines = [f"simbench bench depth — suite {suite.name}, scenes 1..{scenes}, trial 0, seed {seed}",
+             f"  {'track':<12} {'material':<12} {'pixels':>9} {'invalid':>8} {'off>1cm':>8} {'bad':>7}"]
+    table_rows = []
+    for track in suite.tracks:
+        acc: dict[str, np.ndarray] = {}
+        rms_sq, rms_n, depth_sum = 0.0, 0, 0.0
+        fx = 0.0
+        for scene in range(1, scenes + 1):
+            rt = SceneRuntime.build(suite, track, scene)
+            _, seeds = start_trial(rt.scene, rt.data, suite, 0, seed)
+            state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
+            obs, frame = observe(rt, np.random.default_rng(seeds.noise), state, privileged=False)
+            stats = depth_error_stats(obs.depth, frame.depth, frame.segmentation, rt.scene.info.object_kinds)
+            for kind, s in stats.items():
+                if s["pixels"] > 0:
+                    a = acc.setdefault(kind, np.zeros(3))
+                    a += [s["pixels"], s["invalid_frac"] * s["pixels"], s["off_frac"] * s["pixels"]]
+            bg = stats["background"]
+            if np.isfinite(bg["rms_m"]):
+                rms_sq += bg["rms_m"] ** 2 * bg["pixels"]
+                rms_n += int(bg["pixels"])
+                depth_sum += bg["mean_depth_m"] * bg["pixels"]
+            fx = float(obs.K[0, 0])
+            rt.close()
+        groups = {"transparent": ["transparent"], "opaque": ["general", "glossy"], "glossy": ["glossy"]}
+        for label, kinds in groups.items():
+            a = sum((acc[k] for k in kinds if k in acc), np.zeros(3))
+            if a[0] == 0:
+                continue
+            inv, off = a[1] / a[0], a[2] / a[0]
+            lines.append(f"  {track:<12} {label:<12} {int(a[0]):>9} {inv:>8.1%} {off:>8.1%} {inv + off:>7.1%}")
+        z = depth_sum / max(rms_n, 1)
+        rms = float(np.sqrt(rms_sq / max(rms_n, 1)))
+        from simbench.sensing.depth_noise import DepthNoiseConfig
+
+        formula = float(axial_rms(z, fx, DepthNoiseConfig.from_dict(suite.noise).d435))
+        table_rows.append(f"  {track:<12} table RMS {rms * 1e3:.2f} mm at z = {z:.3f} m; D435 formula "
+                          f"{formula * 1e3:.2f} mm; ratio {rms / formula:.2f}")
+    return "\n".join(lines + table_rows)

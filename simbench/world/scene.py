@@ -148,7 +148,7 @@ def _add_environment(spec: mujoco.MjSpec, suite: Suite) -> None:
     vis = spec.visual
     vis.global_.offwidth = max(vis.global_.offwidth, suite.camera.width)
     vis.global_.offheight = max(vis.global_.offheight, suite.camera.height)
-    vis.quality.shadowsize = 4096
+    vis.quality.shadowsize = 2048  # 4096 doubles the software-GL render time for no visible gain at 640x480
     # A dim headlight: the scene is lit by its own lamps, so speculars come from them.
     vis.headlight.ambient = [0.25, 0.25, 0.25]
     vis.headlight.diffuse = [0.35, 0.35, 0.35]
