@@ -235,6 +235,12 @@ def parse_suite(data: dict[str, Any], source: str = "") -> Suite:
     noise = data.get("noise", {})
     if not isinstance(noise, dict):
         raise SuiteError("[noise] must be a table of model tables")
+    from simbench.sensing.depth_noise import DepthNoiseConfig
+
+    try:
+        DepthNoiseConfig.from_dict(noise)
+    except (TypeError, ValueError) as exc:
+        raise SuiteError(f"noise: {exc}") from None
     camera = _build(CameraConfig, data.get("camera", {}), "camera")
     if camera.width < 16 or camera.height < 16:
         raise SuiteError(f"camera: resolution {camera.width}x{camera.height} is too small")
