@@ -38,6 +38,48 @@ def _nonneg_int(text: str) -> int:
     return value
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print Table 4."""
+    from simbench.config import load_suite
+    from simbench.detectors.registry import UnknownDetectorError, get_detector
+    from simbench.run import RunConfig, run_benchmark
+
+    suite = load_suite(args.suite)
+    tracks = tuple(suite.tracks) if args.track == "all" else (suite.track(args.track).name,)
+    out = Path(args.out) if args.out else Path("runs") / f"{args.detector.replace(':', '_')}-{suite.name}"
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a folder")
+    try:
+        get_detector(args.detector)  # fail before anything is written
+    except UnknownDetectorError as exc:
+        raise UsageError(str(exc)) from None
+    cfg = RunConfig(detector=args.detector, suite=suite, tracks=tracks, scenes=args.scenes,
+                    trials=args.trials, seed=args.seed)
+    report = run_benchmark(cfg, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(report)
+    print(f"results in {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Table 4 from saved runs (several side by side)."""
+    from simbench.records import read_attempts, read_episodes
+    from simbench.report import render_comparison, render_report
+
+    runs = {}
+    for d in args.runs:
+        path = Path(d)
+        if not (path / "attempts.parquet").is_file() or not (path / "episodes.parquet").is_file():
+            raise UsageError(f"{path} is not a run directory (no attempts.parquet / episodes.parquet)")
+        runs[path.name] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
+    if len(runs) == 1:
+        (att, eps), = runs.values()
+        print(render_report(att, eps, args.format, title=f"simbench — {next(iter(runs))}"))
+    else:
+        print(render_comparison(runs, args.format))
+    return 0
+
+
 def cmd_scene(args: argparse.Namespace) -> int:
     """Write one trial's wrist frame and model files to a folder."""
     from simbench.scene_export import export_scene
@@ -81,6 +123,22 @@ def build_parser() -> argparse.ArgumentParser:
         description="Benchmark robotic grasp detectors in MuJoCo (Panda + 2F-85, wrist RGB-D).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run the benchmark with a detector and print Table 4")
+    p.add_argument("--detector", required=True,
+                   help="registered name (see `simbench detectors`), an entry point, or module:Class")
+    p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--track", default="all", help="a track of the suite, or all (default all)")
+    p.add_argument("--scenes", type=_positive_int, default=7, help="scenes per track (default 7)")
+    p.add_argument("--trials", type=_positive_int, default=1, help="clear-the-table episodes per scene (default 1)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="run seed: layouts and noise (default 0)")
+    p.add_argument("--out", default=None, help="run directory (default runs/<detector>-<suite>)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="Table 4 from saved run directories, side by side")
+    p.add_argument("runs", nargs="+", help="run directories")
+    p.add_argument("--format", choices=["md", "csv", "tex", "html"], default="md", help="output format (default md)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("scene", help="write rgb.png, depth.png/.npy, scene.xml/.mjb and qpos.npy of one trial")
     p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")
