@@ -105,17 +105,23 @@ def _coacd_version() -> str:
 def convex_decompose(mesh: trimesh.Trimesh, threshold: float = 0.05,
                      max_convex_hull: int = 16, preprocess_resolution: int = 50,
                      resolution: int = 2000, mcts_iterations: int = 150,
+                     mcts_nodes: int = 20, preprocess_mode: str = "auto",
                      max_ch_vertex: int = 128, seed: int = 0,
                      use_cache: bool = True) -> list[trimesh.Trimesh]:
     """Decompose `mesh` into convex parts with CoACD, cached on disk.
 
     threshold is CoACD's concavity stop criterion (its default 0.05); max_convex_hull caps
     the part count (16 keeps MuJoCo's narrow phase cheap; -1 = unlimited); max_ch_vertex
-    caps vertices per hull. The run is seeded, so results are reproducible.
+    caps vertices per hull; preprocess_mode "off" skips CoACD's manifold remeshing (fine,
+    and much faster, for meshes that are already watertight). The run is seeded, so
+    results are reproducible. CoACD takes seconds to minutes per mesh (a 1.2k-face mug:
+    ~90 s with the defaults on a loaded 2-core machine), hence the cache.
     """
-    params = dict(threshold=threshold, max_convex_hull=max_convex_hull,
-                  preprocess_resolution=preprocess_resolution, resolution=resolution,
-                  mcts_iterations=mcts_iterations, max_ch_vertex=max_ch_vertex, seed=seed)
+    params: dict[str, Any] = {
+        "threshold": threshold, "max_convex_hull": max_convex_hull,
+        "preprocess_resolution": preprocess_resolution, "resolution": resolution,
+        "mcts_iterations": mcts_iterations, "mcts_nodes": mcts_nodes,
+        "preprocess_mode": preprocess_mode, "max_ch_vertex": max_ch_vertex, "seed": seed}
     verts = np.ascontiguousarray(mesh.vertices, dtype="<f8")
     faces = np.ascontiguousarray(mesh.faces, dtype="<i8")
     key = cache_key("coacd", {**params, "coacd": _coacd_version()},

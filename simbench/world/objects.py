@@ -17,7 +17,7 @@ families/base.py) and is re-checked here: a draw whose narrowest horizontal widt
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import mujoco
@@ -122,6 +122,23 @@ def make_object(family: str, material_kind: str, rng: np.random.Generator,
     return ObjectAsset(name=name or f"{family}_{material_kind}", family=family,
                        material=material, visual=visual, collision=collision, mass=mass,
                        com=com, inertia=inertia, params={**params, "grasp": spec.grasp})
+
+
+def with_material(asset: ObjectAsset, material: Material,
+                  max_mass: float = MASS_RANGE[1]) -> ObjectAsset:
+    """`asset` made of `material`: mass = visual volume x density, capped at max_mass.
+
+    Used for user meshes, whose solid volume x a wall substance's density can be far too
+    heavy (a solid 1 l plastic bottle would weigh 1 kg). When capped, the returned
+    material carries the lowered *effective* density, so mass == volume x density holds.
+    """
+    mass, com, inertia = mass_properties(asset.visual if asset.visual.is_watertight
+                                         else asset.visual.convex_hull, material.density)
+    if mass > max_mass:
+        scale = max_mass / mass
+        material = replace(material, density=material.density * scale)
+        mass, inertia = max_mass, inertia * scale
+    return replace(asset, material=material, mass=mass, com=com, inertia=inertia)
 
 
 def _add_mesh(spec: mujoco.MjSpec, name: str, mesh: trimesh.Trimesh) -> None:

@@ -13,6 +13,8 @@ of a mug's wall volume.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import trimesh
 
@@ -91,7 +93,7 @@ def handle_parts(p: Params) -> list[trimesh.Trimesh]:
     rings, _ = handle_rings(p)
     cuts = np.linspace(0, len(rings) - 1, _HANDLE_PIECES + 1).round().astype(int)
     return [trimesh.convex.convex_hull(rings[lo:hi + 1].reshape(-1, 3))
-            for lo, hi in zip(cuts[:-1], cuts[1:])]
+            for lo, hi in itertools.pairwise(cuts)]
 
 
 def mug_visual(p: Params) -> trimesh.Trimesh:

@@ -15,6 +15,7 @@ built from the same profile instead of running CoACD:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,7 +61,8 @@ def nonconvexity(pts2d: np.ndarray) -> float:
     return float(np.max(-np.max(signed, axis=1)))
 
 
-def split_bands(z: np.ndarray, band_points, tol: float = BAND_TOL) -> list[tuple[int, int]]:
+def split_bands(z: np.ndarray, band_points: Callable[[int, int], np.ndarray],
+                tol: float = BAND_TOL) -> list[tuple[int, int]]:
     """Greedy split of ring indices 0..len(z)-1 into bands (a, b) with convex point sets.
 
     band_points(a, b) returns the (r, z) points of rings a..b. Bands share boundary rings

@@ -16,6 +16,8 @@ Ranges (mm):
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import trimesh
 
@@ -97,7 +99,11 @@ def _can(p: Params) -> tuple[np.ndarray, np.ndarray]:
     return outer, cavity_polygon(outer[1:-1], p["wall"])
 
 
-def _sealed_family(name: str, sample, polygons) -> Family:
+Polygons = Callable[[Params], tuple[np.ndarray, np.ndarray]]
+
+
+def _sealed_family(name: str, sample: Callable[[np.random.Generator], Params],
+                   polygons: Polygons) -> Family:
     def visual(p: Params) -> trimesh.Trimesh:
         return sealed_mesh(*polygons(p))
 
