@@ -2,16 +2,31 @@
 
 One call of :meth:`PickPlaceExecutor.execute` performs DESIGN §4 step 4 for one grasp:
 
-1. pre-shape the gripper to the grasp width (plus clearance);
-2. translate the TCP to the pre-grasp point keeping the initial orientation, rotate to the
-   grasp orientation, advance along the approach axis to the grasp pose;
+1. pre-shape the gripper to the grasp width (plus clearance), while
+2. translating the TCP to the pre-grasp point keeping the initial orientation; rotate to the
+   grasp orientation; advance along the approach axis to the grasp pose;
 3. close until the fingers stall (the actuator keeps its force limit, as the 2F-85 does);
 4. lift straight up, return to the initial pose, move over the bin, open, return.
+   When nothing is between the pads after closing (or after the lift) the bin trip is skipped.
 
-Every control step (``control_dt``) the differential IK turns the interpolated Cartesian target
-into joint targets, written to the position actuators, and physics advances ``n_substeps``
-steps. The executor only *observes* which objects touch the pads at each checkpoint; it never
-moves objects itself. The judge (``judge.py``) turns those observations into an outcome.
+Control (``control.py``-free on purpose, so it is all here): every ``control_dt`` the
+differential IK advances a joint *reference* toward the interpolated Cartesian target. The
+position actuators get the reference linearly interpolated over the physics substeps plus a
+velocity feed-forward ``(kv/kp)·q̇_ref``: MuJoCo's position servo is
+``τ = kp (ctrl − q) − kv q̇``, so ``ctrl = q_ref + (kv/kp) q̇_ref`` makes it the PD law
+``kp (q_ref − q) + kv (q̇_ref − q̇)`` and removes the ``(kv/kp)·v`` ≈ 0.06 s · v lag (3 cm at
+0.5 m/s) that would otherwise look like a collision. The executor only *observes* which
+objects touch the fingers; nothing but physics moves objects.
+
+Blocked arm: the measured TCP deviating from the reference TCP by more than ``blocked_error``
+for ``blocked_time`` means something immovable is in the way (table, bin, a jammed pile, the
+fingertips landing on an object). The reference then snaps to the measured joints (a
+collision reflex, as the Franka controller's) and the arm retreats. A reference that cannot
+reach the grasp pose (the IK keeps the hand ``table_clearance`` above the table) is also
+reported as not reached.
+
+Measured (scene of tests/test_executor.py, 2 shared CPU cores, see the report in the commit):
+one top-down box pick-and-place is ~6.5 s simulated, ~0.5 s wall (physics ~60 %, IK ~25 %).
 """
 
 from __future__ import annotations
@@ -22,7 +37,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from simbench.control.ik import PandaIK
+from simbench.control.ik import PandaIK, pose_error
 from simbench.control.motion import Segment, SpeedLimits, pose, translate_then_rotate
 from simbench.world import robot
 
@@ -36,22 +51,41 @@ class ExecutorConfig:
     control_dt: float = 0.02  # 50 Hz IK / actuator targets
     pregrasp_distance: float = 0.10  # m back along the approach axis
     lift_height: float = 0.20  # m straight up after closing
-    width_clearance: float = 0.02  # pre-shape opening = grasp width + this (m)
+    width_clearance: float = 0.02  # pre-shape opening = grasp width + this (m): 1 cm a side
     speeds: SpeedLimits = field(default_factory=SpeedLimits)
-    close_speed: float = 0.10  # m/s of opening change; 2F-85 closes at 20-150 mm/s (Robotiq spec)
-    stall_speed: float = 0.004  # m/s: fingers slower than this have stalled ...
-    stall_time: float = 0.10  # ... for this long
-    max_close_time: float = 1.5
-    settle_time: float = 0.4  # s waited after opening over the bin, for the object to land
-    blocked_error: float = 0.03  # m of TCP tracking error that means the arm is blocked ...
-    blocked_time: float = 0.25  # ... for this long (a collision)
-    bin_clearance: float = 0.15  # TCP height above the bin rim when releasing (m)
+    # Closing: the opening command ramps down at 0.1 m/s (2F-85: 20-150 mm/s, Robotiq spec;
+    # also the free speed of the model's finger drive). Stalled = pads slower than 5 mm/s for
+    # 60 ms while the command is ahead of them; then the command goes to 0 and the actuator
+    # squeezes at its 100 N force limit (the real gripper's behaviour on an object).
+    close_speed: float = 0.10
+    stall_speed: float = 0.005
+    stall_time: float = 0.06
+    max_close_time: float = 1.2
+    # A segment ends when the reference is within these of its end pose (and, for a "settle"
+    # segment, the measured TCP within `settle_tolerance` of the reference), or after max_settle.
+    reach_tolerance: float = 0.001
+    reach_rotation: float = float(np.deg2rad(0.5))
+    settle_tolerance: float = 0.002
+    max_settle_time: float = 0.5
+    # Blocked: 10 mm of TCP tracking error held for 0.1 s, or a settling segment that ends with
+    # the TCP > 2 x settle_tolerance off its reference (the arm resting against something).
+    # Free motion with the feed-forward tracks to within 6 mm (measured peak 5.7 mm, 0.8 m/s
+    # with a held box; < 2 mm during the advance), so there are no false alarms; the
+    # fingertips pressing on an object's top end the advance ~6 mm short (at ~80 N).
+    blocked_error: float = 0.010
+    blocked_time: float = 0.10
+    retreat_distance: float = 0.08  # back along the approach axis after a blocked approach
+    # Release: the held objects' lowest point ends `release_clearance` above the bin rim, over
+    # the bin centre; objects then fall ~3 cm and stay in (measured: no bounce-outs).
+    release_clearance: float = 0.03
+    release_time: float = 0.30  # s waited after opening over the bin, for the object to land
 
 
 @dataclass
 class Timings:
     physics_s: float = 0.0
     ik_s: float = 0.0
+    total_s: float = 0.0  # wall time inside execute()
 
 
 @dataclass(frozen=True)
@@ -60,7 +94,7 @@ class ExecutionResult:
 
     reached: bool  # the grasp pose was reached without being blocked
     blocked_in: str  # motion segment where the arm got blocked ("" if never)
-    in_hand_closed: tuple[int, ...]  # objects touching both pads after closing
+    in_hand_closed: tuple[int, ...]  # objects touching both fingers after closing
     in_hand_lifted: tuple[int, ...]  # ... after the lift
     in_hand_at_bin: tuple[int, ...]  # ... over the bin, before opening
     final_opening: float  # pad separation when the close stalled (m)
@@ -74,75 +108,131 @@ class PickPlaceExecutor:
                  bin_rim_height: float, table_height: float = 0.0,
                  config: ExecutorConfig | None = None) -> None:
         self.model = model
-        self.config = config or ExecutorConfig()
-        self.ids = robot.RobotIds.from_model(model)
+        self.config = cfg = config or ExecutorConfig()
+        self.ids = ids = robot.RobotIds.from_model(model)
         self.ik = PandaIK(table_height=table_height)
-        self.geom_object = geom_object
-        self.n_substeps = max(1, int(round(self.config.control_dt / model.opt.timestep)))
+        self.geom_object = np.asarray(geom_object)
+        self.bin_center = np.asarray(bin_center, dtype=float)
+        self.bin_rim_height = float(bin_rim_height)
+        self.table_height = float(table_height)
+        self.n_substeps = max(1, round(cfg.control_dt / model.opt.timestep))
         self.home_tcp = self.ik.tcp_pose(robot.HOME_QPOS)
-        self.bin_pose = pose(self.home_tcp[:3, :3], np.array(
-            [bin_center[0], bin_center[1], bin_rim_height + self.config.bin_clearance]))
-        self.pad_geoms = [{int(self.ids.pad_geoms[0])}, {int(self.ids.pad_geoms[1])}]
+        acts = ids.arm_actuators
+        self._ff = -model.actuator_biasprm[acts, 2] / model.actuator_gainprm[acts, 0]  # kv / kp
+        self._ctrl_lo, self._ctrl_hi = model.actuator_ctrlrange[acts, 0], model.actuator_ctrlrange[acts, 1]
+        # Finger side of every geom: 0 left finger body, 1 right, -1 elsewhere.
+        self._side = np.full(model.ngeom, -1, dtype=np.int8)
+        for side, joint in enumerate(ids.finger_joints):
+            self._side[model.geom_bodyid == model.jnt_bodyid[joint]] = side
         self.timings = Timings()
+        self._q_ref = robot.HOME_QPOS.copy()
+        self._warnings0 = 0
+        self.max_tracking_error = 0.0  # of the last follow() (m), for diagnostics
 
     # -- low level --------------------------------------------------------------------------
     def _arm_q(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.ids.arm_qpos_adr].copy()
 
-    def _physics(self, data: mujoco.MjData) -> None:
-        t0 = time.perf_counter()
-        mujoco.mj_step(self.model, data, nstep=self.n_substeps)
-        self.timings.physics_s += time.perf_counter() - t0
-        if not np.all(np.isfinite(data.qpos)) or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+    def _check(self, data: mujoco.MjData) -> None:
+        bad = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > self._warnings0
+        if bad or not np.all(np.isfinite(data.qpos)):
             raise SimulationError("physics diverged (non-finite state or bad acceleration)")
 
-    def _tcp(self, data: mujoco.MjData) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = data.site_xmat[self.ids.tcp_site].reshape(3, 3)
-        T[:3, 3] = data.site_xpos[self.ids.tcp_site]
-        return T
+    def _physics(self, data: mujoco.MjData, q_from: np.ndarray | None = None,
+                 q_to: np.ndarray | None = None) -> None:
+        """Advance one control period; with (q_from, q_to), ramp the arm reference between them."""
+        t0 = time.perf_counter()
+        if q_from is None or q_to is None:
+            mujoco.mj_step(self.model, data, nstep=self.n_substeps)
+        else:
+            n, acts = self.n_substeps, self.ids.arm_actuators
+            ff = self._ff * (q_to - q_from) / self.config.control_dt
+            for k in range(1, n + 1):
+                c = q_from + (k / n) * (q_to - q_from) + ff
+                data.ctrl[acts] = np.clip(c, self._ctrl_lo, self._ctrl_hi)
+                mujoco.mj_step(self.model, data)
+        self.timings.physics_s += time.perf_counter() - t0
+        self._check(data)
 
-    def follow(self, data: mujoco.MjData, segment: Segment) -> bool:
-        """Track one Cartesian segment; False when the arm was blocked (a collision)."""
-        cfg = self.config
-        q_cmd = data.ctrl[self.ids.arm_actuators].copy()
+    def _tcp(self, data: mujoco.MjData) -> np.ndarray:
+        return pose(data.site_xmat[self.ids.tcp_site].reshape(3, 3), data.site_xpos[self.ids.tcp_site])
+
+    def _hold_arm(self, data: mujoco.MjData) -> None:
+        data.ctrl[self.ids.arm_actuators] = np.clip(self._q_ref, self._ctrl_lo, self._ctrl_hi)
+
+    def follow(self, data: mujoco.MjData, segment: Segment, settle: bool = False) -> str:
+        """Track one Cartesian segment: "" when done, "blocked" (collision), "unreached"."""
+        cfg, dt = self.config, self.config.control_dt
         blocked_for, t = 0.0, 0.0
-        steps = int(np.ceil(segment.duration / cfg.control_dt)) + int(0.3 / cfg.control_dt)
-        for _ in range(steps):
-            t += cfg.control_dt
+        self.max_tracking_error = 0.0
+        n_move = int(np.ceil(segment.duration / dt))
+        for k in range(n_move + int(np.ceil(cfg.max_settle_time / dt))):
+            t += dt
             target = segment.at(t)
             t0 = time.perf_counter()
-            q_cmd = self.ik.step(q_cmd, target, cfg.control_dt)
+            q_new = self.ik.step(self._q_ref, target, dt)
+            ref_tcp = self.ik.current_tcp()
             self.timings.ik_s += time.perf_counter() - t0
-            data.ctrl[self.ids.arm_actuators] = q_cmd
-            self._physics(data)
-            err = np.linalg.norm(self._tcp(data)[:3, 3] - target[:3, 3])
-            blocked_for = blocked_for + cfg.control_dt if err > cfg.blocked_error else 0.0
+            self._physics(data, self._q_ref, q_new)
+            self._q_ref = q_new
+            err = float(np.linalg.norm(data.site_xpos[self.ids.tcp_site] - ref_tcp[:3, 3]))
+            self.max_tracking_error = max(self.max_tracking_error, err)
+            blocked_for = blocked_for + dt if err > cfg.blocked_error else 0.0
             if blocked_for >= cfg.blocked_time:
-                return False
-        return True
+                self._q_ref = self._arm_q(data)  # reflex: stop pushing
+                self._hold_arm(data)
+                return "blocked"
+            if k + 1 >= n_move:
+                dp, dr = pose_error(ref_tcp, segment.end)
+                if dp < cfg.reach_tolerance and dr < cfg.reach_rotation and (
+                        not settle or err < cfg.settle_tolerance):
+                    self._hold_arm(data)
+                    return ""
+        # Timed out. The arm resting against something (pressing on an object or the table)
+        # counts as blocked; a reference the IK could not bring to the target as unreached.
+        self._hold_arm(data)
+        if settle and err > 2 * cfg.settle_tolerance:
+            self._q_ref = self._arm_q(data)
+            self._hold_arm(data)
+            return "blocked"
+        dp, dr = pose_error(self.ik.current_tcp(), segment.end)
+        ok = dp < self.ik.config.position_tolerance and dr < self.ik.config.rotation_tolerance
+        return "" if ok else "unreached"
+
+    def move_to(self, data: mujoco.MjData, target: np.ndarray, linear: float, name: str,
+                settle: bool = False) -> str:
+        """Straight line from the current reference TCP to ``target``."""
+        start = self.ik.tcp_pose(self._q_ref)
+        seg = Segment.between(start, target, linear, self.config.speeds.angular, name)
+        return self.follow(data, seg, settle)
 
     def hold(self, data: mujoco.MjData, seconds: float) -> None:
-        for _ in range(max(1, int(round(seconds / self.config.control_dt)))):
+        self._hold_arm(data)
+        for _ in range(max(1, round(seconds / self.config.control_dt))):
             self._physics(data)
+
+    # -- gripper ----------------------------------------------------------------------------
+    def opening(self, data: mujoco.MjData) -> float:
+        """Pad separation (m): the ``opening`` tendon length (= q_left + q_right)."""
+        return float(data.ten_length[self.ids.gripper_tendon])
 
     def set_opening(self, data: mujoco.MjData, opening: float) -> None:
         data.ctrl[self.ids.gripper_actuator] = float(np.clip(opening, 0.0, robot.GRIPPER_MAX_OPENING))
 
     def close_until_stall(self, data: mujoco.MjData) -> float:
         """Ramp the opening command down at the closing speed until the pads stop moving."""
-        cfg = self.config
-        cmd = float(data.ctrl[self.ids.gripper_actuator])
-        still, t, last = 0.0, 0.0, robot.gripper_opening(self.model, data)
+        cfg, dt = self.config, self.config.control_dt
+        cmd = min(float(data.ctrl[self.ids.gripper_actuator]), self.opening(data))
+        still, t, last = 0.0, 0.0, self.opening(data)
         while t < cfg.max_close_time:
-            cmd = max(0.0, cmd - cfg.close_speed * cfg.control_dt)
+            cmd = max(0.0, cmd - cfg.close_speed * dt)
             data.ctrl[self.ids.gripper_actuator] = cmd
             self._physics(data)
-            t += cfg.control_dt
-            now = robot.gripper_opening(self.model, data)
-            speed = abs(now - last) / cfg.control_dt
+            t += dt
+            now = self.opening(data)
+            speed = abs(now - last) / dt
             last = now
-            still = still + cfg.control_dt if (speed < cfg.stall_speed and cmd < now) else 0.0
+            still = still + dt if (speed < cfg.stall_speed and cmd < now - 0.002) else 0.0
             if still >= cfg.stall_time or (cmd == 0.0 and now < 0.002):
                 break
         # Keep squeezing at the actuator's force limit, as the real gripper does.
@@ -150,56 +240,86 @@ class PickPlaceExecutor:
         return last
 
     def objects_in_hand(self, data: mujoco.MjData) -> tuple[int, ...]:
-        """Objects touching both pads (finger geoms) right now."""
+        """Objects touching both fingers (pads or finger links) right now."""
+        n = data.ncon
+        if n == 0:
+            return ()
+        g = data.contact.geom[:n]
         touching: list[set[int]] = [set(), set()]
-        for c in data.contact[: data.ncon]:
-            for side in (0, 1):
-                for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                    if a in self.pad_geoms[side] and self.geom_object[b] >= 0:
-                        touching[side].add(int(self.geom_object[b]))
+        for a, b in ((g[:, 0], g[:, 1]), (g[:, 1], g[:, 0])):
+            side, obj = self._side[a], self.geom_object[b]
+            for s in (0, 1):
+                touching[s].update(int(o) for o in obj[(side == s) & (obj >= 0)])
         return tuple(sorted(touching[0] & touching[1]))
+
+    def _held_extent(self, data: mujoco.MjData, objects: tuple[int, ...]) -> tuple[np.ndarray, float]:
+        """(xy centre, lowest z) of the held objects' collision geoms (world AABB corners)."""
+        geoms = np.flatnonzero(np.isin(self.geom_object, objects))
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+        pts = []
+        for gid in geoms:
+            c, h = self.model.geom_aabb[gid, :3], self.model.geom_aabb[gid, 3:]
+            local = c + signs * h
+            pts.append(data.geom_xpos[gid] + local @ data.geom_xmat[gid].reshape(3, 3).T)
+        p = np.concatenate(pts)
+        return 0.5 * (p[:, :2].min(axis=0) + p[:, :2].max(axis=0)), float(p[:, 2].min())
+
+    def release_pose(self, data: mujoco.MjData, objects: tuple[int, ...]) -> np.ndarray:
+        """TCP pose over the bin (home orientation) that puts the held objects just above the rim."""
+        here = self._tcp(data)
+        centre, low = self._held_extent(data, objects)
+        hang = max(0.0, here[2, 3] - low)
+        z = self.bin_rim_height + self.config.release_clearance + hang
+        xy = self.bin_center - (centre - here[:2, 3])
+        return pose(self.home_tcp[:3, :3], np.array([xy[0], xy[1], min(z, self.home_tcp[2, 3])]))
 
     # -- the pick-and-place sequence --------------------------------------------------------
     def execute(self, data: mujoco.MjData, grasp_tcp: np.ndarray, width: float) -> ExecutionResult:
         """Run the full DESIGN §4 motion for a TCP grasp pose (4×4, world) and opening."""
-        cfg = self.config
+        wall0 = time.perf_counter()
+        cfg, sp = self.config, self.config.speeds
         t_start = data.time
+        self._warnings0 = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        mujoco.mj_forward(self.model, data)
+        self._q_ref = self._arm_q(data)
         approach = grasp_tcp[:3, 2]
         pregrasp = pose(grasp_tcp[:3, :3], grasp_tcp[:3, 3] - cfg.pregrasp_distance * approach)
         self.set_opening(data, width + cfg.width_clearance)
         blocked_in = ""
-        for seg in translate_then_rotate(self._tcp(data), pregrasp, grasp_tcp, cfg.speeds):
-            if not self.follow(data, seg):
+        start = self.ik.tcp_pose(self._q_ref)
+        for seg in translate_then_rotate(start, pregrasp, grasp_tcp, sp):
+            if self.follow(data, seg, settle=seg.name == "advance"):
                 blocked_in = seg.name
                 break
         reached = not blocked_in
         in_closed: tuple[int, ...] = ()
         in_lifted: tuple[int, ...] = ()
         in_bin: tuple[int, ...] = ()
-        opening = robot.gripper_opening(self.model, data)
+        opening = self.opening(data)
         if reached:
             opening = self.close_until_stall(data)
             in_closed = self.objects_in_hand(data)
-            here = self._tcp(data)
+            here = self.ik.tcp_pose(self._q_ref)
             lifted = pose(here[:3, :3], here[:3, 3] + np.array([0, 0, cfg.lift_height]))
-            self.follow(data, Segment.between(here, lifted, cfg.speeds.approach * 2, cfg.speeds.angular, "lift"))
-            in_lifted = self.objects_in_hand(data)
-            self.follow(data, Segment.between(self._tcp(data), self.home_tcp, cfg.speeds.linear,
-                                              cfg.speeds.angular, "return"))
-            self.follow(data, Segment.between(self._tcp(data), self.bin_pose, cfg.speeds.linear,
-                                              cfg.speeds.angular, "to_bin"))
-            in_bin = self.objects_in_hand(data)
-            self.set_opening(data, robot.GRIPPER_MAX_OPENING)
-            self.hold(data, cfg.settle_time)
+            self.follow(data, Segment.between(here, lifted, sp.lift, sp.angular, "lift"))
+            in_lifted = self.objects_in_hand(data) if in_closed else ()
+            if in_lifted:
+                self.move_to(data, self.home_tcp, sp.linear, "return")
+                held = self.objects_in_hand(data) or in_lifted
+                self.move_to(data, self.release_pose(data, held), sp.linear, "to_bin", settle=True)
+                in_bin = self.objects_in_hand(data)
+                self.set_opening(data, robot.GRIPPER_MAX_OPENING)
+                self.hold(data, cfg.release_time)
+            else:
+                self.set_opening(data, robot.GRIPPER_MAX_OPENING)
         else:
             # Back off along the approach axis before going home, so we don't drag the pile.
             here = self._tcp(data)
-            back = pose(here[:3, :3], here[:3, 3] - 0.08 * here[:3, 2])
-            self.follow(data, Segment.between(here, back, cfg.speeds.approach, cfg.speeds.angular, "retreat"))
+            back = pose(here[:3, :3], here[:3, 3] - cfg.retreat_distance * here[:3, 2])
+            self.move_to(data, back, sp.approach, "retreat")
             self.set_opening(data, robot.GRIPPER_MAX_OPENING)
-        self.follow(data, Segment.between(self._tcp(data), self.home_tcp, cfg.speeds.linear,
-                                          cfg.speeds.angular, "home"))
-        self.hold(data, 0.2)
+        self.move_to(data, self.home_tcp, sp.linear, "home", settle=True)
+        self.timings.total_s += time.perf_counter() - wall0
         return ExecutionResult(reached=reached, blocked_in=blocked_in, in_hand_closed=in_closed,
                                in_hand_lifted=in_lifted, in_hand_at_bin=in_bin, final_opening=opening,
                                sim_time=data.time - t_start)
