@@ -25,13 +25,13 @@ import numpy as np
 import trimesh
 
 from simbench.world.decomposition import cache_key, cached_parts
-from simbench.world.families import FAMILY_SPECS, Params
+from simbench.world.families import FAMILY_SPECS, Params, revolution
 from simbench.world.materials import Material, sample_material
 
 FAMILIES: tuple[str, ...] = tuple(FAMILY_SPECS)
 
 # Bump when any family's geometry code changes: it keys the collision-part cache.
-GEOMETRY_VERSION = 1
+GEOMETRY_VERSION = 2
 
 # Acceptance limits for a drawn object (the issue's 3-20 cm, 20-500 g; the width keeps
 # 5 mm of the 85 mm stroke even for the widest object, a bowl taken across).
@@ -102,7 +102,7 @@ def make_object(family: str, material_kind: str, rng: np.random.Generator,
     """Draw one object of `family` with a `material_kind` material.
 
     Deterministic in `rng`. Collision parts are cached on disk keyed by (family, params,
-    GEOMETRY_VERSION) unless use_cache is False.
+    GEOMETRY_VERSION, revolution tolerances) unless use_cache is False.
     """
     if family not in FAMILY_SPECS:
         raise ValueError(f"unknown family {family!r}; use one of {FAMILIES}")
@@ -116,8 +116,10 @@ def make_object(family: str, material_kind: str, rng: np.random.Generator,
             break
     else:  # pragma: no cover - the family ranges are designed never to get here
         raise RuntimeError(f"no acceptable {family} in {_MAX_DRAWS} draws")
-    key = cache_key("procedural", {"family": family, "params": params,
-                                   "version": GEOMETRY_VERSION})
+    key = cache_key("procedural", {
+        "family": family, "params": params, "version": GEOMETRY_VERSION,
+        "sections": revolution.SECTIONS, "band_tol": revolution.BAND_TOL,
+        "chord_tol": revolution.CHORD_TOL})
     collision = cached_parts("collision", key, lambda: spec.collision(params), use_cache)
     return ObjectAsset(name=name or f"{family}_{material_kind}", family=family,
                        material=material, visual=visual, collision=collision, mass=mass,

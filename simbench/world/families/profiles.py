@@ -40,7 +40,9 @@ def fillet(a: np.ndarray, b: np.ndarray, c: np.ndarray, radius: float) -> np.nda
     a1 = np.arctan2(*(t1 - centre)[::-1])
     a2 = np.arctan2(*(t2 - centre)[::-1])
     sweep = (a2 - a1 + np.pi) % (2 * np.pi) - np.pi  # shortest way round
-    n = max(2, int(np.ceil(abs(sweep) / ARC_STEP)) + 1)
+    # Fillets under 2 mm (cap and lid edges) only soften a silhouette: 45 degree steps.
+    step = ARC_STEP if radius >= 2e-3 else np.radians(45.0)
+    n = max(2, int(np.ceil(abs(sweep) / step - 1e-9)) + 1)
     ang = a1 + sweep * np.linspace(0.0, 1.0, n)
     return centre + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
