@@ -101,15 +101,13 @@ def scene_assets(suite: Suite, track: str, scene: int) -> list[ObjectAsset]:
 
 
 def _user_asset(template: ObjectAsset, kind: str, rng: np.random.Generator, i: int) -> ObjectAsset:
-    """A user mesh with this scene's material (mass rescaled by the new density)."""
+    """A user mesh made of this scene's material (mass = volume x density, capped)."""
     from dataclasses import replace
 
     from simbench.world.materials import sample_material
+    from simbench.world.objects import with_material
 
-    material = sample_material(kind, rng, template.family)
-    scale = material.density / template.material.density
-    return replace(template, name=f"obj{i}", material=material, mass=template.mass * scale,
-                   inertia=template.inertia * scale)
+    return replace(with_material(template, sample_material(kind, rng, template.family)), name=f"obj{i}")
 
 
 def build_scene(suite: Suite, track: str, scene: int) -> SceneModel:
