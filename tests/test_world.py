@@ -95,3 +95,22 @@ def test_bad_suites_are_one_line_errors(tmp_path):
         parse_suite({"suite": {"name": "x"}, "workspace": {"sise": [1, 1]}, "tracks": {"a": {}}})
     bad.write_text("[suite\n")
     assert main(["scene", "--suite", str(bad), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_a_folder_of_user_meshes_is_an_object_set(tmp_path, monkeypatch):
+    import trimesh
+
+    monkeypatch.setenv("SIMBENCH_CACHE", str(tmp_path / "cache"))
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    trimesh.creation.box(extents=(0.05, 0.04, 0.07)).export(meshes / "block.stl")
+    trimesh.creation.cylinder(radius=0.03, height=0.09, sections=24).export(meshes / "tin.obj")
+    suite = parse_suite({"suite": {"name": "mine"},
+                         "tracks": {"mine": {"objects": [3], "mesh_folder": str(meshes),
+                                             "materials": {"glossy": 1.0}}}})
+    sm = build_scene(suite, "mine", 1)
+    assert len(sm.info.objects) == 3
+    assert all(o.material == "glossy" for o in sm.info.objects)
+    data = mujoco.MjData(sm.model)
+    result, _ = start_trial(sm, data, suite, trial=0, seed=0)
+    assert result.outside == ()
