@@ -1,0 +1,269 @@
+"""Box model of the Robotiq 2F-85 for grasp collision checks (pure numpy + scipy, no MuJoCo).
+
+Everything is expressed in the GraspNet grasp frame (DESIGN §2): x approach, y closing,
+z = x × y, grasp centre ``t`` at the origin, fingertips at ``x = depth``. Writing
+``u = x − depth`` (u ≤ 0 behind the fingertips) and ``o = min(width + clearance, max_opening)``
+for the pre-shaped opening (the executor opens to width + 0.02 before approaching), the
+gripper is a union of boxes, in the spirit of GraspNet's gripper model (Fang et al. 2020,
+finger boxes + palm box) but sized from ``assets/robot/panda_2f85.xml``:
+
+- two fingers   u ∈ [−finger_length, 0],  |y| ∈ [o/2, o/2 + finger_thickness],
+                |z| ≤ finger_width/2   (pad 8 mm + finger link 12 mm thick, 25 mm wide);
+- palm          u ∈ [−finger_length − palm_length, −finger_length], |y| ≤ palm_width/2,
+                |z| ≤ palm_thickness/2 (the palm plate and the lower housing, boxed);
+- camera        u ∈ [−camera_back − camera_length, −camera_back], |y| ≤ camera_width/2,
+                z ∈ camera_z ± camera_thickness/2 (D435i beside the housing, at −z);
+
+and the *closing region* (where the object must be, DESIGN §8 "empty grasps fail")
+u ∈ [−pad_length, 0], |y| ≤ width/2, |z| ≤ pad_width/2.
+
+The approach is a straight line along +x (the executor comes from a pre-grasp point 0.10 m
+back on the approach axis), so the swept volume of a box over the last ``sweep`` metres is
+the same box extended by ``sweep`` toward −x (exact for a translation along a box axis).
+
+Point-in-box queries are exact: every box is cut into near-cubic pieces, a k-d tree of the
+scene points answers "how many points lie in each piece's bounding sphere" in C
+(``return_length``), and only the non-empty spheres are listed and tested in the grasp frame.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "DEFAULT_GEOMETRY",
+    "GripperGeometry",
+    "box_corners_world",
+    "closing_region",
+    "collision_free",
+    "gripper_boxes",
+    "lowest_fingertip_z",
+    "points_between_fingers",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """2F-85 dimensions in metres (defaults from ``assets/robot/panda_2f85.xml``).
+
+    The MJCF measures along the hand's z (approach) from the flange: fingertips at 0.150,
+    pads 0.115–0.150 (so ``pad_length`` 0.035), finger links 0.080–0.150, palm plate
+    0.075–0.085 (0.044 × 0.100), housing cylinder r = 0.0375 over 0.013–0.075, camera box
+    0.0225–0.0475 centred 0.065 off-axis on the hand's +x, which is the grasp frame's −z.
+    """
+
+    max_opening: float = 0.085     # 2F-85 stroke
+    pad_length: float = 0.035      # pad extent along the approach axis
+    pad_width: float = 0.022       # pad extent along z_g
+    finger_thickness: float = 0.020  # pad face -> outer face of the finger link (8 + 12 mm)
+    finger_width: float = 0.025    # finger link across z_g (pads are 22 mm)
+    finger_length: float = 0.065   # fingertip -> palm plate face
+    palm_length: float = 0.072     # palm plate face -> 0.137 behind the fingertip (housing)
+    palm_width: float = 0.100      # along y (palm plate)
+    palm_thickness: float = 0.075  # along z (housing diameter; conservative for the plate)
+    include_camera: bool = True
+    camera_back: float = 0.1025    # fingertip -> camera front face, along the approach
+    camera_length: float = 0.025
+    camera_width: float = 0.090    # along y
+    camera_thickness: float = 0.025  # along z
+    camera_z: float = -0.065       # camera centre on z_g
+    clearance: float = 0.02        # pre-shape opening = width + clearance (control.executor)
+
+    def opening(self, widths: ArrayLike) -> FloatArray:
+        """Pre-shaped opening ``min(width + clearance, max_opening)`` (but never < width)."""
+        w = np.asarray(widths, dtype=np.float64)
+        return np.maximum(np.minimum(w + self.clearance, self.max_opening), w)
+
+
+DEFAULT_GEOMETRY = GripperGeometry()
+
+
+def gripper_boxes(widths: ArrayLike, depths: ArrayLike, geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                  sweep: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    """Gripper boxes in each grasp frame: centres ``(N, B, 3)`` and half extents ``(N, B, 3)``.
+
+    Order: left finger (+y), right finger (−y), palm, [camera]. ``sweep`` extends every box
+    toward −x (the last ``sweep`` metres of the approach).
+    """
+    g = geometry
+    w = np.atleast_1d(np.asarray(widths, dtype=np.float64))
+    d = np.broadcast_to(np.asarray(depths, dtype=np.float64), w.shape)
+    o = g.opening(w)
+    n = w.shape[0]
+    # (u_lo, u_hi, y_lo, y_hi, z_lo, z_hi) per box, u relative to the fingertip plane.
+    fy_lo, fy_hi = o / 2, o / 2 + g.finger_thickness
+    hz = g.finger_width / 2
+    spans = [
+        (np.full(n, -g.finger_length), np.zeros(n), fy_lo, fy_hi, np.full(n, -hz), np.full(n, hz)),
+        (np.full(n, -g.finger_length), np.zeros(n), -fy_hi, -fy_lo, np.full(n, -hz), np.full(n, hz)),
+        (np.full(n, -g.finger_length - g.palm_length), np.full(n, -g.finger_length),
+         np.full(n, -g.palm_width / 2), np.full(n, g.palm_width / 2),
+         np.full(n, -g.palm_thickness / 2), np.full(n, g.palm_thickness / 2)),
+    ]
+    if g.include_camera:
+        spans.append((np.full(n, -g.camera_back - g.camera_length), np.full(n, -g.camera_back),
+                      np.full(n, -g.camera_width / 2), np.full(n, g.camera_width / 2),
+                      np.full(n, g.camera_z - g.camera_thickness / 2),
+                      np.full(n, g.camera_z + g.camera_thickness / 2)))
+    lo = np.stack([np.stack([s[0] - sweep + d, s[2], s[4]], -1) for s in spans], 1)
+    hi = np.stack([np.stack([s[1] + d, s[3], s[5]], -1) for s in spans], 1)
+    return (lo + hi) / 2, (hi - lo) / 2
+
+
+def box_corners_world(poses: FloatArray, centres: FloatArray, half: FloatArray) -> FloatArray:
+    """``(N, B, 8, 3)`` world corners of grasp-frame boxes ``(N, B, 3)`` under poses ``(N, 4, 4)``."""
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3)
+    local = centres[:, :, None, :] + signs[None, None] * half[:, :, None, :]
+    return np.einsum("nij,nbkj->nbki", poses[:, :3, :3], local) + poses[:, None, None, :3, 3]
+
+
+def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray]:
+    """Cut boxes (same extents for all N) into ≤ ``target``-sized pieces.
+
+    ``half`` is ``(3,)``; returns piece centre offsets ``(P, 3)`` and piece half extents ``(3,)``.
+    Near-cubic pieces keep each piece's bounding sphere tight around it.
+    """
+    counts = np.maximum(1, np.ceil(2 * half / target - 1e-9)).astype(int)
+    ph = half / counts
+    axes = [(-half[k] + ph[k] * (2 * np.arange(counts[k]) + 1)) for k in range(3)]
+    offs = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    return offs, ph
+
+
+def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
+                     half: FloatArray, *, count: bool, max_piece: float = 0.06) -> NDArray[np.int64]:
+    """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
+
+    ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
+    pieces laid out for the largest extents over N (so one k-d tree query serves all grasps);
+    a listed point counts when it is in its half-open piece (each point once) and inside the
+    grasp's own box.
+    """
+    n, nb = centres.shape[:2]
+    out = np.zeros(n, dtype=np.int64)
+    if n == 0 or len(points) == 0:
+        return out
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    for b in range(nb):
+        hmax = half[:, b].max(axis=0)
+        # Near-cubic pieces about as big as the box's thinnest side: their bounding spheres
+        # stay close to the box, so nearby surfaces (the target 1 cm beside a finger) fall
+        # outside them and cost nothing.
+        offs, ph = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+        npc = offs.shape[0]
+        local = centres[:, b, None, :] + offs[None]             # (N, P, 3) piece centres
+        world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
+        radius = float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
+        dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
+        if not count:
+            if np.allclose(half[:, b], hmax):
+                # A point in a piece's inscribed ball lies in the box: a hit without listing.
+                out[np.flatnonzero(dist <= float(ph.min())) // npc] = 1
+            busy = np.flatnonzero(np.isfinite(dist) & (out[np.arange(n * npc) // npc] == 0))
+        else:
+            busy = np.flatnonzero(np.isfinite(dist))
+        if busy.size == 0:
+            continue
+        lists = tree.query_ball_point(world[busy], radius, return_sorted=False)
+        sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=busy.size)
+        pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp,
+                           count=int(sizes.sum()))
+        piece = np.repeat(busy, sizes)
+        grasp = piece // npc
+        rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])   # grasp frame
+        in_piece = np.all((rel - local.reshape(-1, 3)[piece] >= -ph)
+                          & (rel - local.reshape(-1, 3)[piece] < ph), axis=1)
+        in_box = np.all(np.abs(rel - centres[grasp, b]) <= half[grasp, b], axis=1)
+        hits = np.bincount(grasp[in_piece & in_box], minlength=n)
+        out = out + hits if count else out | (hits > 0)
+    return out
+
+
+def _as_inputs(points: ArrayLike, poses: ArrayLike, widths: ArrayLike,
+               depths: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    T = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    n = T.shape[0]
+    w = np.broadcast_to(np.asarray(widths, dtype=np.float64), (n,)).copy()
+    d = np.broadcast_to(np.asarray(depths, dtype=np.float64), (n,)).copy()
+    return P, T, w, d
+
+
+def collision_free(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths: ArrayLike,
+                   depths: ArrayLike, table_height: float | None, sweep: float = 0.10,
+                   geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                   tree: cKDTree | None = None) -> NDArray[np.bool_]:
+    """``(N,)`` True where the pre-shaped gripper, swept over the last ``sweep`` m, is free.
+
+    A grasp collides when any scene point lies inside a finger, palm or camera box (each
+    extended by ``sweep`` toward −x), or when any corner of those swept boxes lies below
+    ``table_height + 0.003`` (skipped when ``table_height`` is None). The closing region is
+    not part of any box, so the target object's own points may (must) be included.
+    ``tree`` may pass a prebuilt ``cKDTree(points_world)`` to reuse across calls.
+    """
+    P, T, w, d = _as_inputs(points_world, grasp_poses_world, widths, depths)
+    n = T.shape[0]
+    free = np.ones(n, dtype=bool)
+    if n == 0:
+        return free
+    centres, half = gripper_boxes(w, d, geometry, sweep)
+    if table_height is not None:
+        corners = box_corners_world(T, centres, half)
+        free &= corners[..., 2].min(axis=(1, 2)) >= table_height + 0.003
+    if len(P) and free.any():
+        idx = np.flatnonzero(free)
+        tr = tree if tree is not None else cKDTree(P)
+        hit = _points_in_boxes(tr, P, T[idx], centres[idx], half[idx], count=False)
+        free[idx[hit > 0]] = False
+    return free
+
+
+def closing_region(widths: ArrayLike, depths: ArrayLike,
+                   geometry: GripperGeometry = DEFAULT_GEOMETRY) -> tuple[FloatArray, FloatArray]:
+    """Centre ``(N, 1, 3)`` and half extents ``(N, 1, 3)`` of the region between the pads.
+
+    ``x ∈ [depth − pad_length, depth]``, ``|y| ≤ width/2``, ``|z| ≤ pad_width/2``.
+    """
+    w = np.atleast_1d(np.asarray(widths, dtype=np.float64))
+    d = np.broadcast_to(np.asarray(depths, dtype=np.float64), w.shape)
+    c = np.stack([d - geometry.pad_length / 2, np.zeros_like(w), np.zeros_like(w)], -1)
+    h = np.stack([np.full_like(w, geometry.pad_length / 2), w / 2,
+                  np.full_like(w, geometry.pad_width / 2)], -1)
+    return c[:, None], h[:, None]
+
+
+def points_between_fingers(points_world: ArrayLike, grasp_poses_world: ArrayLike,
+                           widths: ArrayLike, depths: ArrayLike,
+                           geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                           tree: cKDTree | None = None) -> NDArray[np.int64]:
+    """``(N,)`` number of scene points in each grasp's closing region (0 = empty grasp).
+
+    The region is the box the pads sweep when closing to ``width`` (:func:`closing_region`).
+    """
+    P, T, w, d = _as_inputs(points_world, grasp_poses_world, widths, depths)
+    if T.shape[0] == 0 or len(P) == 0:
+        return np.zeros(T.shape[0], dtype=np.int64)
+    c, h = closing_region(w, d, geometry)
+    tr = tree if tree is not None else cKDTree(P)
+    return _points_in_boxes(tr, P, T, c, h, count=True)
+
+
+def lowest_fingertip_z(R: ArrayLike, tcp: ArrayLike, widths: ArrayLike,
+                       geometry: GripperGeometry = DEFAULT_GEOMETRY) -> FloatArray:
+    """``(N,)`` world z of the lowest inner fingertip corner at the pre-shaped opening.
+
+    Grasp axes ``R`` (N, 3, 3) world, pad centres ``tcp`` (N, 3): the fingertip edge centre
+    is ``tcp + (pad_length/2)·x`` and its inner corners lie ``±(o/2)·y ± (pad_width/2)·z``
+    from it, so the lowest is ``tip_z − |y_z| o/2 − |z_z| pad_width/2``.
+    """
+    Rm = np.asarray(R, dtype=np.float64).reshape(-1, 3, 3)
+    p = np.asarray(tcp, dtype=np.float64).reshape(-1, 3)
+    g = geometry
+    tip = p[:, 2] + Rm[:, 2, 0] * g.pad_length / 2
+    return tip - np.abs(Rm[:, 2, 1]) * g.opening(widths) / 2 - np.abs(Rm[:, 2, 2]) * g.pad_width / 2
