@@ -120,3 +120,38 @@ def bench_depth(suite_name: str, scenes: int = 7, seed: int = 0) -> str:
         table_rows.append(f"  {track:<12} table RMS {rms * 1e3:.2f} mm at z = {z:.3f} m; D435 formula "
                           f"{formula * 1e3:.2f} mm; ratio {rms / formula:.2f}")
     return "\n".join(lines + table_rows)
+
+
+def bench_settle(suite_name: str, scenes: int = 20, seed: int = 0) -> str:
+    """Drop-and-settle statistics over ``scenes`` scenes per track (trial 0).
+
+    Per track: scenes at rest (< rest_speed) inside the workspace within the settle budget,
+    the worst simulated settle time, re-drops, the deepest object penetration at rest, and
+    the wall time per layout.
+    """
+    from simbench.world.layout import object_positions
+    from simbench.world.scene import build_scene
+    from simbench.world.trial import start_trial
+
+    suite = load_suite(suite_name)
+    ws = suite.workspace
+    lines = [f"simbench bench settle — suite {suite.name}, scenes 1..{scenes}, trial 0, seed {seed}",
+             f"  {'track':<12} {'ok':>7} {'worst sim s':>11} {'mean sim s':>10} {'re-drops':>8} "
+             f"{'max pen mm':>10} {'wall ms':>8}"]
+    for track in suite.tracks:
+        ok, sims, redrops, pens, walls = 0, [], 0, [], []
+        for scene in range(1, scenes + 1):
+            sm = build_scene(suite, track, scene)
+            data = mujoco.MjData(sm.model)
+            t0 = time.perf_counter()
+            r, _ = start_trial(sm, data, suite, 0, seed)
+            walls.append(time.perf_counter() - t0)
+            inside = ws.contains(object_positions(sm, data)[:, :2]).all()
+            ok += int(inside and not r.outside and r.max_speed < ws.rest_speed and r.sim_time <= ws.settle_time + 1e-6
+                      and r.max_penetration < 0.002)
+            sims.append(r.sim_time)
+            redrops += r.redrops
+            pens.append(r.max_penetration)
+        lines.append(f"  {track:<12} {ok:>3}/{scenes:<3} {max(sims):>11.2f} {np.mean(sims):>10.2f} {redrops:>8} "
+                     f"{max(pens) * 1e3:>10.2f} {np.mean(walls) * 1e3:>8.0f}")
+    return "\n".join(lines)

@@ -100,6 +100,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         print(bench_world(args.suite, args.track, args.scene, repeats=args.repeats))
         return 0
+    if args.what == "settle":
+        from simbench.bench import bench_settle
+
+        print(bench_settle(args.suite, scenes=args.scenes))
+        return 0
     if args.what == "depth":
         from simbench.bench import bench_depth
 
@@ -157,13 +162,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (created)")
     p.set_defaults(func=cmd_scene)
 
-    p = sub.add_parser("bench", help="measured benchmarks: world (timings), depth (sensor realism)")
-    p.add_argument("what", choices=["world", "depth"], help="what to benchmark")
+    p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism)")
+    p.add_argument("what", choices=["world", "settle", "depth"], help="what to benchmark")
     p.add_argument("--suite", default="table4", help="suite (default table4)")
     p.add_argument("--track", default="general", help="track (default general)")
     p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed repetitions (default 20)")
-    p.add_argument("--scenes", type=_positive_int, default=7, help="scenes per track for 'depth' (default 7)")
+    p.add_argument("--scenes", type=_positive_int, default=7, help="scenes per track for 'settle' and 'depth' (default 7)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("detectors", help="list registered detectors, one line each")

@@ -87,7 +87,7 @@ class WorkspaceConfig:
 
     center: tuple[float, float] = (0.5, 0.0)
     size: tuple[float, float] = (0.30, 0.30)
-    drop_height: float = 0.06  # lowest drop height above the pile (m)
+    drop_height: float = 0.04  # highest release gap above the pile under the drop point (m)
     settle_time: float = 2.0  # simulated seconds allowed for a layout to come to rest
     rest_speed: float = 0.01  # m/s: an object is at rest below this speed
     max_redrops: int = 4

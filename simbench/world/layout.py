@@ -24,7 +24,7 @@ UPRIGHT_PROBABILITY = 0.6
 SETTLE_CHUNK_S = 0.05  # check rest every 50 ms of simulated time
 MIN_SETTLE_S = 0.3  # objects must be watched long enough to be sure they stopped
 MAX_PENETRATION = 0.002  # m: deeper object contacts at rest make the upper object drop again
-DROP_CANDIDATES = 12  # random drop points tried per object; the least-piled one is used
+DROP_CANDIDATES = 48  # random drop points tried per object; the least-piled one is used
 
 
 @dataclass(frozen=True)
@@ -48,8 +48,8 @@ def reset_robot(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     robot.set_finger_qpos(model, data, robot.GRIPPER_MAX_OPENING)
 
 
-def _random_quat(rng: np.random.Generator) -> np.ndarray:
-    if rng.random() < UPRIGHT_PROBABILITY:
+def _random_quat(rng: np.random.Generator, upright: bool = False) -> np.ndarray:
+    if upright or rng.random() < UPRIGHT_PROBABILITY:
         yaw = rng.uniform(-np.pi, np.pi)
         return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
     q = rng.normal(size=4)
@@ -68,17 +68,18 @@ def _rotated_extent(vertices: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray,
 
 
 def drop_object(scene: SceneModel, data: mujoco.MjData, index: int, rng: np.random.Generator,
-                workspace: WorkspaceConfig, placed: list[tuple[np.ndarray, float, float]]) -> None:
+                workspace: WorkspaceConfig, placed: list[tuple[np.ndarray, float, float]],
+                upright: bool = False) -> None:
     """Pose object ``index`` above a random workspace point, clear of ``placed`` footprints.
 
-    ``placed`` holds (xy centre, footprint radius, top z) of objects already dropped. Of
+    ``upright`` forces a standing pose (random yaw), used for re-drops. ``placed`` holds (xy centre, footprint radius, top z) of objects already dropped. Of
     ``DROP_CANDIDATES`` random points the one with the lowest pile under it is used (the
     scene stays cluttered but no tower builds up), and the object's lowest point is released
     a little above the highest footprint it overlaps, so nothing starts interpenetrating.
     """
     info = scene.info
     verts = scene.assets[index].visual.vertices
-    quat = _random_quat(rng)
+    quat = _random_quat(rng, upright)
     centre_off, zmin, zmax, radius = _rotated_extent(verts, quat)
     half = np.maximum(np.asarray(workspace.size) / 2 - radius, 0.02)
     best: tuple[float, np.ndarray] | None = None
@@ -182,7 +183,8 @@ def settle(scene: SceneModel, data: mujoco.MjData, workspace: WorkspaceConfig,
         placed = [(pos[j, :2], scene.info.objects[j].radius, _top(scene, data, j)) for j in range(n)
                   if not outside[j]]
         for j in np.flatnonzero(outside):
-            drop_object(scene, data, int(j), rng, workspace, placed)
+            # Upright this time: a tall bottle dropped on its side is what rolled away.
+            drop_object(scene, data, int(j), rng, workspace, placed, upright=True)
             redrops += 1
         mujoco.mj_forward(model, data)
         watched = 0.0
