@@ -31,7 +31,8 @@ from simbench.control.executor import ExecutorConfig, PickPlaceExecutor, Simulat
 from simbench.control.ik import IKResult
 from simbench.control.motion import pose
 from simbench.detectors.base import Detector, Observation, Privileged
-from simbench.grasps import GraspSet, InvalidGraspError, flip_about_approach, grasp_to_tcp
+from simbench.detector_call import call_detector
+from simbench.grasps import GraspSet, flip_about_approach, grasp_to_tcp
 from simbench.judge import in_bin, judge_attempt, out_of_workspace
 from simbench.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.sensing.camera import RGBDCamera, RGBDFrame
@@ -147,8 +148,12 @@ def select_grasp(rt: SceneRuntime, grasps: GraspSet, world_T_cam: np.ndarray
     return None
 
 
-def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int) -> tuple[EpisodeRecord, list[AttemptRecord]]:
-    """Play one trial of the scene with ``detector``; physics state is reset first."""
+def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
+                detect_timeout: float | None = None) -> tuple[EpisodeRecord, list[AttemptRecord]]:
+    """Play one trial of the scene with ``detector``; physics state is reset first.
+
+    ``detect_timeout`` (s) bounds each ``detect`` call; a call past it is a ``detector_error``.
+    """
     t_episode = time.perf_counter()
     suite, info = rt.suite, rt.scene.info
     _, seeds = start_trial(rt.scene, rt.data, suite, trial, seed)
@@ -179,13 +184,8 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int) -> 
         base = dict(track=info.track, scene=info.scene, trial=trial, attempt=attempt, detector=name,
                     render_s=render_s)
         t0 = time.perf_counter()
-        try:
-            grasps = GraspSet.coerce(detector.detect(obs)).validate()
-            error = ""
-        except InvalidGraspError as exc:
-            error = f"invalid grasps: {exc}"
-        except Exception as exc:  # a plug-in's bug must not end the run
-            error = f"{type(exc).__name__}: {exc}"
+        call = call_detector(detector, obs, detect_timeout)
+        grasps, error = call.grasps, call.error
         detect_s = time.perf_counter() - t0
         if error:
             records.append(AttemptRecord(**base, object="", outcome="detector_error", success=False,
