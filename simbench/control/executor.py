@@ -9,8 +9,7 @@ One call of :meth:`PickPlaceExecutor.execute` performs DESIGN §4 step 4 for one
 4. lift straight up, return to the initial pose, move over the bin, open, return.
    When nothing is between the pads after closing (or after the lift) the bin trip is skipped.
 
-Control (``control.py``-free on purpose, so it is all here): every ``control_dt`` the
-differential IK advances a joint *reference* toward the interpolated Cartesian target. The
+Control: every ``control_dt`` (50 Hz) the differential IK advances a joint *reference* toward the interpolated Cartesian target. The
 position actuators get the reference linearly interpolated over the physics substeps plus a
 velocity feed-forward ``(kv/kp)·q̇_ref``: MuJoCo's position servo is
 ``τ = kp (ctrl − q) − kv q̇``, so ``ctrl = q_ref + (kv/kp) q̇_ref`` makes it the PD law
@@ -66,6 +65,10 @@ class ExecutorConfig:
     reach_tolerance: float = 0.001
     reach_rotation: float = float(np.deg2rad(0.5))
     settle_tolerance: float = 0.002
+    # ... and one whose reference times out still counts as reached within these (the IK's
+    # reachability check, ``PandaIK.solve``, is stricter: 2 mm, 2 degrees).
+    accept_error: float = 0.005
+    accept_rotation: float = float(np.deg2rad(3.0))
     max_settle_time: float = 0.5
     # Blocked: 10 mm of TCP tracking error held for 0.1 s, or a settling segment that ends with
     # the TCP > 2 x settle_tolerance off its reference (the arm resting against something).
@@ -85,7 +88,6 @@ class ExecutorConfig:
 class Timings:
     physics_s: float = 0.0
     ik_s: float = 0.0
-    total_s: float = 0.0  # wall time inside execute()
 
 
 @dataclass(frozen=True)
@@ -196,8 +198,7 @@ class PickPlaceExecutor:
             self._hold_arm(data)
             return "blocked"
         dp, dr = pose_error(self.ik.current_tcp(), segment.end)
-        ok = dp < self.ik.config.position_tolerance and dr < self.ik.config.rotation_tolerance
-        return "" if ok else "unreached"
+        return "" if dp < cfg.accept_error and dr < cfg.accept_rotation else "unreached"
 
     def move_to(self, data: mujoco.MjData, target: np.ndarray, linear: float, name: str,
                 settle: bool = False) -> str:
@@ -276,7 +277,6 @@ class PickPlaceExecutor:
     # -- the pick-and-place sequence --------------------------------------------------------
     def execute(self, data: mujoco.MjData, grasp_tcp: np.ndarray, width: float) -> ExecutionResult:
         """Run the full DESIGN §4 motion for a TCP grasp pose (4×4, world) and opening."""
-        wall0 = time.perf_counter()
         cfg, sp = self.config, self.config.speeds
         t_start = data.time
         self._warnings0 = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
@@ -319,7 +319,6 @@ class PickPlaceExecutor:
             self.move_to(data, back, sp.approach, "retreat")
             self.set_opening(data, robot.GRIPPER_MAX_OPENING)
         self.move_to(data, self.home_tcp, sp.linear, "home", settle=True)
-        self.timings.total_s += time.perf_counter() - wall0
         return ExecutionResult(reached=reached, blocked_in=blocked_in, in_hand_closed=in_closed,
                                in_hand_lifted=in_lifted, in_hand_at_bin=in_bin, final_opening=opening,
                                sim_time=data.time - t_start)

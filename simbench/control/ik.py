@@ -44,8 +44,12 @@ class IKConfig:
     posture_cost: float = 1e-3
     damping: float = 1e-3  # Levenberg–Marquardt style regulariser λ of the QP
     table_clearance: float = 0.005  # minimum hand–table distance (m) the IK keeps
-    position_tolerance: float = 0.004  # a target counts as reached within 4 mm ...
-    rotation_tolerance: float = float(np.deg2rad(3.0))  # ... and 3 degrees
+    # solve() calls a target reached within 2 mm and 2 degrees. Stricter than the executor's
+    # acceptance of a grasp (5 mm, 3 degrees) so that what the check passes the executor
+    # reaches; looser let through poses needing joint 7 beyond its limit, where the arm ends
+    # 3-4 mm short (measured) and the grasp of the flipped (equivalent) pose would be fine.
+    position_tolerance: float = 0.002
+    rotation_tolerance: float = float(np.deg2rad(2.0))
     # Reachability check (solve): one iteration moves each joint at most v_max · solve_dt; with
     # 0.1 s that is 0.13–0.16 rad, so a full turn of the wrist takes ~20 iterations while the
     # linearisation stays good. Converges in 5–25 iterations for workspace poses.
