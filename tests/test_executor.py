@@ -14,7 +14,13 @@ from scipy.spatial.transform import Rotation
 
 from simbench.config import BinConfig
 from simbench.control.executor import ExecutionResult, PickPlaceExecutor
-from simbench.control.motion import MIN_JERK_PEAK, Segment, SpeedLimits, pose, translate_then_rotate
+from simbench.control.motion import (
+    MIN_JERK_PEAK,
+    Segment,
+    SpeedLimits,
+    pose,
+    translate_then_rotate,
+)
 from simbench.judge import in_bin, judge_attempt
 from simbench.world import robot
 
@@ -121,7 +127,7 @@ def _grasp(name: str, tilt_deg: float = 0.0) -> np.ndarray:
                                        ("lying", 0), ("lying", 20), ("box30", 0), ("box30", 25)])
 def test_pick_and_place_success(rig, name: str, tilt: float) -> None:
     reachable, result, verdict, moved = _attempt(rig, _grasp(name, tilt), width=0.06)
-    model, data, ex, _ = rig
+    _model, data, ex, _ = rig
     target = NAMES.index(name)
     assert reachable
     assert result.reached and result.blocked_in == ""
@@ -224,8 +230,8 @@ def test_segment_speed_limits() -> None:
 
 
 def _result(**kw) -> ExecutionResult:
-    base = dict(reached=True, blocked_in="", in_hand_closed=(0,), in_hand_lifted=(0,),
-                in_hand_at_bin=(0,), final_opening=0.05, sim_time=6.0)
+    base = {"reached": True, "blocked_in": "", "in_hand_closed": (0,), "in_hand_lifted": (0,),
+                "in_hand_at_bin": (0,), "final_opening": 0.05, "sim_time": 6.0}
     base.update(kw)
     return ExecutionResult(**base)
 
