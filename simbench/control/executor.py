@@ -36,8 +36,20 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from simbench.control.ik import PandaIK, pose_error
-from simbench.control.motion import Segment, SpeedLimits, pose, translate_then_rotate
+from simbench.control.ik import (
+    PANDA_MAX_JOINT_SPEED,
+    SPEED_FRACTION,
+    PandaIK,
+    pose_error,
+)
+from simbench.control.motion import (
+    MIN_JERK_PEAK,
+    Segment,
+    SpeedLimits,
+    min_jerk,
+    pose,
+    translate_then_rotate,
+)
 from simbench.world import robot
 
 
@@ -126,6 +138,7 @@ class PickPlaceExecutor:
         self._side = np.full(model.ngeom, -1, dtype=np.int8)
         for side, joint in enumerate(ids.finger_joints):
             self._side[model.geom_bodyid == model.jnt_bodyid[joint]] = side
+        self._joint_speed = PANDA_MAX_JOINT_SPEED * SPEED_FRACTION
         self.timings = Timings()
         self._q_ref = robot.HOME_QPOS.copy()
         self._warnings0 = 0
@@ -162,28 +175,36 @@ class PickPlaceExecutor:
     def _hold_arm(self, data: mujoco.MjData) -> None:
         data.ctrl[self.ids.arm_actuators] = np.clip(self._q_ref, self._ctrl_lo, self._ctrl_hi)
 
+    def _track(self, data: mujoco.MjData, q_new: np.ndarray, ref_tcp: np.ndarray) -> float:
+        """Drive the arm one control period toward ``q_new``; TCP tracking error (m) after it."""
+        self._physics(data, self._q_ref, q_new)
+        self._q_ref = q_new
+        err = float(np.linalg.norm(data.site_xpos[self.ids.tcp_site] - ref_tcp[:3, 3]))
+        self.max_tracking_error = max(self.max_tracking_error, err)
+        return err
+
+    def _reflex(self, data: mujoco.MjData) -> str:
+        """Blocked: the reference snaps to the measured joints (stop pushing)."""
+        self._q_ref = self._arm_q(data)
+        self._hold_arm(data)
+        return "blocked"
+
     def follow(self, data: mujoco.MjData, segment: Segment, settle: bool = False) -> str:
         """Track one Cartesian segment: "" when done, "blocked" (collision), "unreached"."""
         cfg, dt = self.config, self.config.control_dt
-        blocked_for, t = 0.0, 0.0
+        blocked_for, t, err = 0.0, 0.0, 0.0
         self.max_tracking_error = 0.0
         n_move = int(np.ceil(segment.duration / dt))
         for k in range(n_move + int(np.ceil(cfg.max_settle_time / dt))):
             t += dt
-            target = segment.at(t)
             t0 = time.perf_counter()
-            q_new = self.ik.step(self._q_ref, target, dt)
+            q_new = self.ik.step(self._q_ref, segment.at(t), dt)
             ref_tcp = self.ik.current_tcp()
             self.timings.ik_s += time.perf_counter() - t0
-            self._physics(data, self._q_ref, q_new)
-            self._q_ref = q_new
-            err = float(np.linalg.norm(data.site_xpos[self.ids.tcp_site] - ref_tcp[:3, 3]))
-            self.max_tracking_error = max(self.max_tracking_error, err)
+            err = self._track(data, q_new, ref_tcp)
             blocked_for = blocked_for + dt if err > cfg.blocked_error else 0.0
             if blocked_for >= cfg.blocked_time:
-                self._q_ref = self._arm_q(data)  # reflex: stop pushing
-                self._hold_arm(data)
-                return "blocked"
+                return self._reflex(data)
             if k + 1 >= n_move:
                 dp, dr = pose_error(ref_tcp, segment.end)
                 if dp < cfg.reach_tolerance and dr < cfg.reach_rotation and (
@@ -194,11 +215,37 @@ class PickPlaceExecutor:
         # counts as blocked; a reference the IK could not bring to the target as unreached.
         self._hold_arm(data)
         if settle and err > 2 * cfg.settle_tolerance:
-            self._q_ref = self._arm_q(data)
-            self._hold_arm(data)
-            return "blocked"
+            return self._reflex(data)
         dp, dr = pose_error(self.ik.current_tcp(), segment.end)
         return "" if dp < cfg.accept_error and dr < cfg.accept_rotation else "unreached"
+
+    def move_joints(self, data: mujoco.MjData, q_goal: np.ndarray, settle: bool = True) -> str:
+        """Minimum-jerk joint-space move of the reference to ``q_goal``: "" or "blocked".
+
+        Used for the returns to the observation pose: they end at exactly ``HOME_QPOS``, so
+        every attempt starts from the same configuration (Cartesian returns left the elbow
+        up to 0.3 rad off after a few attempts, and the next approach's IK path differed).
+        """
+        cfg, dt = self.config, self.config.control_dt
+        q0 = self._q_ref.copy()
+        dq = np.asarray(q_goal, dtype=float) - q0
+        duration = max(MIN_JERK_PEAK * float(np.max(np.abs(dq) / self._joint_speed)), dt)
+        n_move = int(np.ceil(duration / dt))
+        blocked_for, err = 0.0, 0.0
+        self.max_tracking_error = 0.0
+        for k in range(n_move + int(np.ceil(cfg.max_settle_time / dt))):
+            q_new = q0 + min_jerk((k + 1) * dt / duration) * dq
+            t0 = time.perf_counter()
+            ref_tcp = self.ik.tcp_pose(q_new)
+            self.timings.ik_s += time.perf_counter() - t0
+            err = self._track(data, q_new, ref_tcp)
+            blocked_for = blocked_for + dt if err > cfg.blocked_error else 0.0
+            if blocked_for >= cfg.blocked_time:
+                return self._reflex(data)
+            if k + 1 >= n_move and (not settle or err < cfg.settle_tolerance):
+                break
+        self._hold_arm(data)
+        return ""
 
     def move_to(self, data: mujoco.MjData, target: np.ndarray, linear: float, name: str,
                 settle: bool = False) -> str:
@@ -286,11 +333,20 @@ class PickPlaceExecutor:
         pregrasp = pose(grasp_tcp[:3, :3], grasp_tcp[:3, 3] - cfg.pregrasp_distance * approach)
         self.set_opening(data, width + cfg.width_clearance)
         blocked_in = ""
-        start = self.ik.tcp_pose(self._q_ref)
-        for seg in translate_then_rotate(start, pregrasp, grasp_tcp, sp):
-            if self.follow(data, seg, settle=seg.name == "advance"):
-                blocked_in = seg.name
-                break
+        # Redundancy hint for the approach: the reachability check's solution at the grasp.
+        t0 = time.perf_counter()
+        r_pre = self.ik.solve(pregrasp, robot.HOME_QPOS)
+        r_grasp = self.ik.solve(grasp_tcp, r_pre.q)
+        self.timings.ik_s += time.perf_counter() - t0
+        self.ik.set_posture(r_grasp.q if r_grasp.converged else None)
+        try:
+            start = self.ik.tcp_pose(self._q_ref)
+            for seg in translate_then_rotate(start, pregrasp, grasp_tcp, sp):
+                if self.follow(data, seg, settle=seg.name == "advance"):
+                    blocked_in = seg.name
+                    break
+        finally:
+            self.ik.set_posture()
         reached = not blocked_in
         in_closed: tuple[int, ...] = ()
         in_lifted: tuple[int, ...] = ()
@@ -304,7 +360,7 @@ class PickPlaceExecutor:
             self.follow(data, Segment.between(here, lifted, sp.lift, sp.angular, "lift"))
             in_lifted = self.objects_in_hand(data) if in_closed else ()
             if in_lifted:
-                self.move_to(data, self.home_tcp, sp.linear, "return")
+                self.move_joints(data, robot.HOME_QPOS, settle=False)  # "return" to the initial pose
                 held = self.objects_in_hand(data) or in_lifted
                 self.move_to(data, self.release_pose(data, held), sp.linear, "to_bin", settle=True)
                 in_bin = self.objects_in_hand(data)
@@ -318,7 +374,7 @@ class PickPlaceExecutor:
             back = pose(here[:3, :3], here[:3, 3] - cfg.retreat_distance * here[:3, 2])
             self.move_to(data, back, sp.approach, "retreat")
             self.set_opening(data, robot.GRIPPER_MAX_OPENING)
-        self.move_to(data, self.home_tcp, sp.linear, "home", settle=True)
+        self.move_joints(data, robot.HOME_QPOS)
         return ExecutionResult(reached=reached, blocked_in=blocked_in, in_hand_closed=in_closed,
                                in_hand_lifted=in_lifted, in_hand_at_bin=in_bin, final_opening=opening,
                                sim_time=data.time - t_start)

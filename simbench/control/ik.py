@@ -146,6 +146,16 @@ class PandaIK:
                             collision_detection_distance=cfg.collision_detection),
         ]
 
+    def set_posture(self, q_arm: np.ndarray | None = None) -> None:
+        """Joint configuration the redundancy is pulled toward (default: the home pose).
+
+        The executor points it at the reachability check's grasp solution during the approach:
+        differential IK follows the Cartesian path greedily, and without a hint its elbow
+        drifts toward a configuration where joint 7 reaches its limit before the grasp
+        orientation (seen on oracle grasps: the reference stopped 16 mm short).
+        """
+        self.posture_task.set_target(robot.HOME_QPOS.copy() if q_arm is None else np.asarray(q_arm, float))
+
     def _set(self, q_arm: np.ndarray) -> None:
         self.configuration.update(np.asarray(q_arm, dtype=float))
 
@@ -180,6 +190,8 @@ class PandaIK:
         """Iterate differential IK to convergence (the kinematic reachability check)."""
         cfg = self.config
         dt = cfg.solve_dt if dt is None else dt
+        posture = self.posture_task.target_q
+        self.set_posture()  # the check is always against the home-pose redundancy resolution
         q = np.asarray(q_start, dtype=float).copy()
         dp, dr = pose_error(self.tcp_pose(q), target)
         for _ in range(cfg.solve_max_iters if max_iters is None else max_iters):
@@ -191,5 +203,6 @@ class PandaIK:
             dp, dr = pose_error(self.current_tcp(), target)
             if stalled:
                 break
+        self.set_posture(posture)
         return IKResult(q=q, position_error=dp, rotation_error=dr,
                         converged=dp < cfg.position_tolerance and dr < cfg.rotation_tolerance)
