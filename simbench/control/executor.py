@@ -9,9 +9,10 @@ One call of :meth:`PickPlaceExecutor.execute` performs DESIGN §4 step 4 for one
 4. lift straight up, return to the initial pose, move over the bin, open, return.
    When nothing is between the pads after closing (or after the lift) the bin trip is skipped.
 
-Control: every ``control_dt`` (50 Hz) the differential IK advances a joint *reference* toward the interpolated Cartesian target. The
-position actuators get the reference linearly interpolated over the physics substeps plus a
-velocity feed-forward ``(kv/kp)·q̇_ref``: MuJoCo's position servo is
+Control: every ``control_dt`` (50 Hz) the differential IK advances a joint *reference*
+toward the interpolated Cartesian target (one mink QP per period, on a persistent
+Configuration). The position actuators get the reference linearly interpolated over the
+physics substeps plus a velocity feed-forward ``(kv/kp)·q̇_ref``: MuJoCo's position servo is
 ``τ = kp (ctrl − q) − kv q̇``, so ``ctrl = q_ref + (kv/kp) q̇_ref`` makes it the PD law
 ``kp (q_ref − q) + kv (q̇_ref − q̇)`` and removes the ``(kv/kp)·v`` ≈ 0.06 s · v lag (3 cm at
 0.5 m/s) that would otherwise look like a collision. The executor only *observes* which
@@ -36,6 +37,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from simbench.control.gripper import CloseConfig, Gripper
 from simbench.control.ik import (
     PANDA_MAX_JOINT_SPEED,
     SPEED_FRACTION,
@@ -64,14 +66,7 @@ class ExecutorConfig:
     lift_height: float = 0.20  # m straight up after closing
     width_clearance: float = 0.02  # pre-shape opening = grasp width + this (m): 1 cm a side
     speeds: SpeedLimits = field(default_factory=SpeedLimits)
-    # Closing: the opening command ramps down at 0.1 m/s (2F-85: 20-150 mm/s, Robotiq spec;
-    # also the free speed of the model's finger drive). Stalled = pads slower than 5 mm/s for
-    # 60 ms while the command is ahead of them; then the command goes to 0 and the actuator
-    # squeezes at its 100 N force limit (the real gripper's behaviour on an object).
-    close_speed: float = 0.10
-    stall_speed: float = 0.005
-    stall_time: float = 0.06
-    max_close_time: float = 1.2
+    close: CloseConfig = field(default_factory=CloseConfig)  # close-until-stall (gripper.py)
     # A segment ends when the reference is within these of its end pose (and, for a "settle"
     # segment, the measured TCP within `settle_tolerance` of the reference), or after max_settle.
     reach_tolerance: float = 0.001
@@ -134,10 +129,7 @@ class PickPlaceExecutor:
         acts = ids.arm_actuators
         self._ff = -model.actuator_biasprm[acts, 2] / model.actuator_gainprm[acts, 0]  # kv / kp
         self._ctrl_lo, self._ctrl_hi = model.actuator_ctrlrange[acts, 0], model.actuator_ctrlrange[acts, 1]
-        # Finger side of every geom: 0 left finger body, 1 right, -1 elsewhere.
-        self._side = np.full(model.ngeom, -1, dtype=np.int8)
-        for side, joint in enumerate(ids.finger_joints):
-            self._side[model.geom_bodyid == model.jnt_bodyid[joint]] = side
+        self.gripper = Gripper(model, ids, self.geom_object)
         self._joint_speed = PANDA_MAX_JOINT_SPEED * SPEED_FRACTION
         self.timings = Timings()
         self._q_ref = robot.HOME_QPOS.copy()
@@ -261,61 +253,24 @@ class PickPlaceExecutor:
 
     # -- gripper ----------------------------------------------------------------------------
     def opening(self, data: mujoco.MjData) -> float:
-        """Pad separation (m): the ``opening`` tendon length (= q_left + q_right)."""
-        return float(data.ten_length[self.ids.gripper_tendon])
+        return self.gripper.opening(data)
 
     def set_opening(self, data: mujoco.MjData, opening: float) -> None:
-        data.ctrl[self.ids.gripper_actuator] = float(np.clip(opening, 0.0, robot.GRIPPER_MAX_OPENING))
+        self.gripper.command(data, opening)
 
     def close_until_stall(self, data: mujoco.MjData) -> float:
-        """Ramp the opening command down at the closing speed until the pads stop moving."""
-        cfg, dt = self.config, self.config.control_dt
-        cmd = min(float(data.ctrl[self.ids.gripper_actuator]), self.opening(data))
-        still, t, last = 0.0, 0.0, self.opening(data)
-        while t < cfg.max_close_time:
-            cmd = max(0.0, cmd - cfg.close_speed * dt)
-            data.ctrl[self.ids.gripper_actuator] = cmd
-            self._physics(data)
-            t += dt
-            now = self.opening(data)
-            speed = abs(now - last) / dt
-            last = now
-            still = still + dt if (speed < cfg.stall_speed and cmd < now - 0.002) else 0.0
-            if still >= cfg.stall_time or (cmd == 0.0 and now < 0.002):
-                break
-        # Keep squeezing at the actuator's force limit, as the real gripper does.
-        data.ctrl[self.ids.gripper_actuator] = 0.0
-        return last
+        """Close until the pads stall (arm held still); the opening when closing stopped."""
+        self._hold_arm(data)
+        return self.gripper.close_until_stall(data, lambda: self._physics(data), self.config.control_dt,
+                                              self.config.close)
 
     def objects_in_hand(self, data: mujoco.MjData) -> tuple[int, ...]:
-        """Objects touching both fingers (pads or finger links) right now."""
-        n = data.ncon
-        if n == 0:
-            return ()
-        g = data.contact.geom[:n]
-        touching: list[set[int]] = [set(), set()]
-        for a, b in ((g[:, 0], g[:, 1]), (g[:, 1], g[:, 0])):
-            side, obj = self._side[a], self.geom_object[b]
-            for s in (0, 1):
-                touching[s].update(int(o) for o in obj[(side == s) & (obj >= 0)])
-        return tuple(sorted(touching[0] & touching[1]))
-
-    def _held_extent(self, data: mujoco.MjData, objects: tuple[int, ...]) -> tuple[np.ndarray, float]:
-        """(xy centre, lowest z) of the held objects' collision geoms (world AABB corners)."""
-        geoms = np.flatnonzero(np.isin(self.geom_object, objects))
-        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
-        pts = []
-        for gid in geoms:
-            c, h = self.model.geom_aabb[gid, :3], self.model.geom_aabb[gid, 3:]
-            local = c + signs * h
-            pts.append(data.geom_xpos[gid] + local @ data.geom_xmat[gid].reshape(3, 3).T)
-        p = np.concatenate(pts)
-        return 0.5 * (p[:, :2].min(axis=0) + p[:, :2].max(axis=0)), float(p[:, 2].min())
+        return self.gripper.objects_in_hand(data)
 
     def release_pose(self, data: mujoco.MjData, objects: tuple[int, ...]) -> np.ndarray:
         """TCP pose over the bin (home orientation) that puts the held objects just above the rim."""
         here = self._tcp(data)
-        centre, low = self._held_extent(data, objects)
+        centre, low = self.gripper.held_extent(data, objects)
         hang = max(0.0, here[2, 3] - low)
         z = self.bin_rim_height + self.config.release_clearance + hang
         xy = self.bin_center - (centre - here[:2, 3])
