@@ -84,7 +84,8 @@ class GripperGeometry:
 DEFAULT_GEOMETRY = GripperGeometry()
 
 
-def gripper_boxes(widths: ArrayLike, depths: ArrayLike, geometry: GripperGeometry = DEFAULT_GEOMETRY,
+def gripper_boxes(widths: ArrayLike, depths: ArrayLike,
+                  geometry: GripperGeometry = DEFAULT_GEOMETRY,
                   sweep: float = 0.0) -> tuple[FloatArray, FloatArray]:
     """Gripper boxes in each grasp frame: centres ``(N, B, 3)`` and half extents ``(N, B, 3)``.
 
@@ -99,9 +100,10 @@ def gripper_boxes(widths: ArrayLike, depths: ArrayLike, geometry: GripperGeometr
     # (u_lo, u_hi, y_lo, y_hi, z_lo, z_hi) per box, u relative to the fingertip plane.
     fy_lo, fy_hi = o / 2, o / 2 + g.finger_thickness
     hz = g.finger_width / 2
+    zero, tip_back = np.zeros(n), np.full(n, -g.finger_length)
     spans = [
-        (np.full(n, -g.finger_length), np.zeros(n), fy_lo, fy_hi, np.full(n, -hz), np.full(n, hz)),
-        (np.full(n, -g.finger_length), np.zeros(n), -fy_hi, -fy_lo, np.full(n, -hz), np.full(n, hz)),
+        (tip_back, zero, fy_lo, fy_hi, np.full(n, -hz), np.full(n, hz)),
+        (tip_back, zero, -fy_hi, -fy_lo, np.full(n, -hz), np.full(n, hz)),
         (np.full(n, -g.finger_length - g.palm_length), np.full(n, -g.finger_length),
          np.full(n, -g.palm_width / 2), np.full(n, g.palm_width / 2),
          np.full(n, -g.palm_thickness / 2), np.full(n, g.palm_thickness / 2)),
@@ -117,33 +119,35 @@ def gripper_boxes(widths: ArrayLike, depths: ArrayLike, geometry: GripperGeometr
 
 
 def box_corners_world(poses: FloatArray, centres: FloatArray, half: FloatArray) -> FloatArray:
-    """``(N, B, 8, 3)`` world corners of grasp-frame boxes ``(N, B, 3)`` under poses ``(N, 4, 4)``."""
+    """``(N, B, 8, 3)`` world corners of grasp-frame boxes ``(N, B, 3)``, poses ``(N, 4, 4)``."""
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3)
     local = centres[:, :, None, :] + signs[None, None] * half[:, :, None, :]
     return np.einsum("nij,nbkj->nbki", poses[:, :3, :3], local) + poses[:, None, None, :3, 3]
 
 
-def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray]:
-    """Cut boxes (same extents for all N) into ≤ ``target``-sized pieces.
+def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
+    """Cut a box of half extents ``half`` (3,) into a grid of ≤ ``target``-sized pieces.
 
-    ``half`` is ``(3,)``; returns piece centre offsets ``(P, 3)`` and piece half extents ``(3,)``.
-    Near-cubic pieces keep each piece's bounding sphere tight around it.
+    Returns the piece centre offsets ``(P, 3)`` (C order over the grid), the piece half
+    extents ``(3,)`` and the grid shape ``(3,)``. Near-cubic pieces keep each piece's
+    bounding sphere tight around it.
     """
     counts = np.maximum(1, np.ceil(2 * half / target - 1e-9)).astype(int)
     ph = half / counts
     axes = [(-half[k] + ph[k] * (2 * np.arange(counts[k]) + 1)) for k in range(3)]
     offs = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    return offs, ph
+    return offs, ph, counts
 
 
 def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
-                     half: FloatArray, *, count: bool, max_piece: float = 0.06) -> NDArray[np.int64]:
+                     half: FloatArray, *, count: bool,
+                     max_piece: float = 0.06) -> NDArray[np.int64]:
     """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
 
     ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
     pieces laid out for the largest extents over N (so one k-d tree query serves all grasps);
-    a listed point counts when it is in its half-open piece (each point once) and inside the
-    grasp's own box.
+    a listed point counts when it is inside the grasp's own box and, for ``count``, when the
+    piece that lists it is the grid cell it falls in (so each point counts once).
     """
     n, nb = centres.shape[:2]
     out = np.zeros(n, dtype=np.int64)
@@ -155,7 +159,7 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
         # Near-cubic pieces about as big as the box's thinnest side: their bounding spheres
         # stay close to the box, so nearby surfaces (the target 1 cm beside a finger) fall
         # outside them and cost nothing.
-        offs, ph = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+        offs, ph, grid = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
         npc = offs.shape[0]
         local = centres[:, b, None, :] + offs[None]             # (N, P, 3) piece centres
         world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
@@ -177,10 +181,12 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
         piece = np.repeat(busy, sizes)
         grasp = piece // npc
         rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])   # grasp frame
-        in_piece = np.all((rel - local.reshape(-1, 3)[piece] >= -ph)
-                          & (rel - local.reshape(-1, 3)[piece] < ph), axis=1)
-        in_box = np.all(np.abs(rel - centres[grasp, b]) <= half[grasp, b], axis=1)
-        hits = np.bincount(grasp[in_piece & in_box], minlength=n)
+        inside = np.all(np.abs(rel - centres[grasp, b]) <= half[grasp, b], axis=1)
+        if count:
+            cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
+            cell = np.clip(cell, 0, grid - 1)
+            inside &= np.ravel_multi_index(cell.T, grid) == piece % npc
+        hits = np.bincount(grasp[inside], minlength=n)
         out = out + hits if count else out | (hits > 0)
     return out
 

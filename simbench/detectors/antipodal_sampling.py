@@ -63,7 +63,7 @@ def grasp_rotations(approaches: FloatArray, n_angles: int) -> FloatArray:
 
 
 def rotation_angle(Ra: FloatArray, Rb: FloatArray, symmetric: bool = True) -> FloatArray:
-    """Geodesic angle ``acos((tr(Raᵀ Rb) − 1)/2)`` between rotations, broadcast over leading axes.
+    """Geodesic angle ``acos((tr(Raᵀ Rb) − 1)/2)`` between rotations (leading axes broadcast).
 
     With ``symmetric`` the smaller of the angles to ``Rb`` and to ``Rb·diag(1, −1, −1)``
     (the same parallel-jaw grasp with its fingers swapped).
@@ -111,7 +111,7 @@ def to_camera_graspset(world_T_cam: FloatArray, R_world: FloatArray, t_world: Fl
                        scores: FloatArray, widths: FloatArray, depths: FloatArray,
                        object_ids: FloatArray | int = -1,
                        height: float = 0.022) -> GraspSet:
-    """GraspSet in the camera frame from world-frame grasps: ``cam_T_grasp = cam_T_world · world_T_grasp``.
+    """Camera-frame GraspSet from world grasps: ``cam_T_grasp = cam_T_world · world_T_grasp``.
 
     ``height`` (the finger extent along ``z``) defaults to the 2F-85 pad width.
     """

@@ -94,7 +94,7 @@ def sample_surface(v: FloatArray, f: NDArray[np.int64], n: int,
 
 
 def world_mesh(mesh: Mesh, pose: FloatArray, spacing: float, rng: np.random.Generator) -> WorldMesh:
-    """Transform ``mesh`` by ``pose``, orient faces outward, sample its surface every ~``spacing``."""
+    """Move ``mesh`` by ``pose``, orient faces outward, sample the surface every ~``spacing``."""
     v = np.asarray(mesh[0], dtype=np.float64) @ pose[:3, :3].T + pose[:3, 3]
     f = np.asarray(mesh[1], dtype=np.int64).reshape(-1, 3)
     vol, cen = _signed_volume_terms(v, f)
@@ -118,8 +118,9 @@ def line_mesh_hits(m: WorldMesh, R: FloatArray, origin: FloatArray, lines: Float
     ``R`` (G, 3, 3) frames, ``origin`` (3,), ``lines`` (G, L, 2) line positions ``(x', z')``
     in frame coordinates ``p' = Rᵀ (p − origin)``. In the plane ⊥ y a line is a point ``p``
     and a face a 2-D triangle ``(a, b, c)``; it is hit when the edge functions
-    ``w_a = (c − b) × (p − b)``, ``w_b = (a − c) × (p − c)``, ``w_c = (b − a) × (p − a)`` share
-    a sign (edges count as inside), at ``y' = (w_a y_a + w_b y_b + w_c y_c)/(w_a + w_b + w_c)``.
+    ``w_a = (c − b) × (p − b)``, ``w_b = (a − c) × (p − c)``, ``w_c = (b − a) × (p − a)``
+    share a sign (edges count as inside), at
+    ``y' = (w_a y_a + w_b y_b + w_c y_c) / (w_a + w_b + w_c)``.
     Only faces whose z' range meets the lines' z' range are tested (K ≪ F per frame).
     Returns ``y'`` (G, L, K) (NaN where missed), the hit mask and the face ids (G, K).
     """
@@ -160,8 +161,9 @@ class OracleDetector(Detector):
 
     needs_privileged = True
 
-    def __init__(self, mu: float = 0.5, n_angles: int = 12, tilts_deg: tuple[float, ...] = (15.0, 30.0),
-                 n_azimuths: int = 4, pad_depths: tuple[float, ...] = (0.015, 0.0225, 0.03),
+    def __init__(self, mu: float = 0.5, n_angles: int = 12,
+                 tilts_deg: tuple[float, ...] = (15.0, 30.0), n_azimuths: int = 4,
+                 pad_depths: tuple[float, ...] = (0.015, 0.0225, 0.03),
                  sample_spacing: float = 0.0035, max_per_object: int = 50,
                  geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
         self.mu = mu
@@ -238,11 +240,12 @@ class OracleDetector(Detector):
         d = np.concatenate([np.broadcast_to(levels, xtop.shape + levels.shape),
                             np.minimum(d_lim, levels.max())[..., None]], -1)   # (G, 2, D+1)
         ok = np.isfinite(xtop)[..., None] & (d <= d_lim[..., None] + 1e-9) & (d >= 0.005)
-        ok[..., -1] &= d_lim < levels.max() - 1e-6                    # extra level only if shallower
+        ok[..., -1] &= d_lim < levels.max() - 1e-6                    # extra level: if shallower
         xpc = xtop[..., None] + d                                     # pad-centre x' (G, 2, D+1)
         nG, nW, nD = d.shape
         ok_lines = ok.reshape(nG, -1)
-        lines = np.stack([np.where(ok_lines, xpc.reshape(nG, -1), 0.0), np.zeros((nG, nW * nD))], -1)
+        lines = np.stack([np.where(ok_lines, xpc.reshape(nG, -1), 0.0),
+                          np.zeros((nG, nW * nD))], -1)                # (G, L, 2): (x', z')
         yhit, hit, fid = line_mesh_hits(m, R, origin, lines)          # (G, L, K)
         ycw = np.repeat(np.nan_to_num(yc), nD, axis=1)[..., None]     # (G, L, 1)
         ny = np.einsum("gki,gi->gk", m.normals[fid], R[:, :, 1])[:, None]   # n·y (G, 1, K)
@@ -267,13 +270,15 @@ class OracleDetector(Detector):
         width = wc[gi, li] + self.width_margin
         keep = self._centred(m, Rg, tcp, wc[gi, li]) & (
             lowest_fingertip_z(Rg, tcp, width, g) >= table_z + self.fingertip_clearance)
-        gi, li, Rg, tcp, width, depth_pc = gi[keep], li[keep], Rg[keep], tcp[keep], width[keep], depth_pc[keep]
+        gi, li, Rg, tcp = gi[keep], li[keep], Rg[keep], tcp[keep]
+        width, depth_pc = width[keep], depth_pc[keep]
         cos_min = np.minimum(cos_p, cos_m)[gi, li]
         quality = _grasp_quality(Rg, tcp, width, depth_pc, cos_min, cmu, m.com)
         return {"R": Rg, "t": tcp - Rg[:, :, 0] * depth_pc[:, None], "width": width,
                 "depth": depth_pc + g.pad_length / 2, "quality": quality}
 
-    def _centred(self, m: WorldMesh, R: FloatArray, tcp: FloatArray, wc: FloatArray) -> NDArray[np.bool_]:
+    def _centred(self, m: WorldMesh, R: FloatArray, tcp: FloatArray,
+                 wc: FloatArray) -> NDArray[np.bool_]:
         """False where the surface inside the pad prism sticks out past the line contacts.
 
         The prism is the pads' closing sweep: ``|x'| ≤ pad_length/2``, ``|z'| ≤ pad_width/2``
@@ -287,7 +292,8 @@ class OracleDetector(Detector):
             sl = slice(s, s + 256)
             loc = np.matmul(m.samples[None] - tcp[sl, None], R[sl])     # (n, S, 3) frame coords
             open_half = g.opening(wc[sl] + self.width_margin)[:, None] / 2
-            prism = ((np.abs(loc[..., 0]) <= g.pad_length / 2) & (np.abs(loc[..., 2]) <= g.pad_width / 2)
+            prism = ((np.abs(loc[..., 0]) <= g.pad_length / 2)
+                     & (np.abs(loc[..., 2]) <= g.pad_width / 2)
                      & (np.abs(loc[..., 1]) <= open_half))
             reach = np.where(prism, np.abs(loc[..., 1]), 0.0).max(1)
             out[sl] = reach <= wc[sl] / 2 + tol

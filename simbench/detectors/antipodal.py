@@ -1,0 +1,281 @@
+"""Classical antipodal grasp detector on the single-view depth cloud (GPD / Dex-Net style).
+
+Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground truth):
+
+1. back-project the depth (0 = invalid) to a world cloud, normals from the depth image
+   (:func:`simbench.sensing.pointcloud.normals_from_depth`);
+2. table: the lowest well-populated 2 mm bin of world z (the table is horizontal and is the
+   lowest large plane), refined by the median of z within ±5 mm; points < 1 cm above it
+   are dropped; the rest is voxel-downsampled (4 mm);
+3. candidates (GPD, ten Pas et al. 2017: grasp frames searched around sampled points):
+   ``n_seeds`` points drawn with the ``reset`` seed; at each, approaches straight down and
+   tilted 20° toward 4 azimuths, 12 closing angles over 180°, pad centres 2 and 3 cm below
+   the first surface (fewer when the table is closer);
+4. contacts under the single-view *extrusion* assumption (the camera sees tops; what is
+   seen continues down along the approach): in the finger footprint
+   ``|y'| ≤ 42.5 mm, |z'| ≤ 11 mm`` the points above the fingertip plane give the contacts
+   ``y'_max``, ``y'_min`` (width ∈ [5, 80] mm, window edges untouched);
+5. antipodality per side (friction cone μ = 0.5, Nguyen 1988): in-plane angle ``φ`` of the
+   silhouette (slope of the per-z-bin extreme ``y'`` against ``z'``) and out-of-plane tilt
+   ``ψ`` of the contact surface (mean depth normal of the extreme band; a band whose normals
+   face the camera is a top edge above a wall: ``ψ = 0``); ``cos φ · cos ψ ≥ cos(atan μ)``;
+6. :func:`simbench.gripper_model.collision_free` against the cloud (the target's points
+   included, the closing region is not part of the gripper) and the table plane;
+7. score = antipodality · verticality · height · clearance · opening margin; grasp NMS
+   3 cm / 30° (DESIGN §8), top ``top_k``.
+
+On glass the depth is missing or shows the table behind it, so this detector misses
+transparent objects: that is the gap the benchmark measures.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from simbench.detectors.antipodal_sampling import (
+    approach_directions,
+    grasp_nms,
+    grasp_rotations,
+    to_camera_graspset,
+)
+from simbench.detectors.base import Detector, Observation
+from simbench.detectors.registry import register
+from simbench.grasps import GraspSet
+from simbench.gripper_model import (
+    DEFAULT_GEOMETRY,
+    GripperGeometry,
+    collision_free,
+    lowest_fingertip_z,
+)
+from simbench.sensing.pointcloud import depth_to_points, normals_from_depth
+
+__all__ = ["AntipodalDetector", "estimate_table_height", "voxel_downsample"]
+
+FloatArray = NDArray[np.float64]
+HALF_WINDOW = 0.0425
+
+
+def estimate_table_height(z: FloatArray, bin_size: float = 0.002, min_frac: float = 0.02) -> float:
+    """World z of the table: the lowest large horizontal plane in the cloud.
+
+    Histogram ``z`` over the lowest 0.5 m in ``bin_size`` bins; take the lowest bin holding
+    at least ``min_frac`` of the points and a quarter of the fullest bin, then the median of
+    ``z`` within ±5 mm of it (robust to the d435 noise, ~1 mm RMS at 0.5 m).
+    """
+    z = np.asarray(z, dtype=np.float64)
+    if z.size == 0:
+        raise ValueError("no valid depth")
+    lo = float(np.percentile(z, 0.5))
+    edges = np.arange(lo - bin_size, lo + 0.5 + bin_size, bin_size)
+    hist, edges = np.histogram(z, edges)
+    big = np.flatnonzero((hist >= min_frac * z.size) & (hist >= 0.25 * hist.max()))
+    k = int(big[0]) if big.size else int(hist.argmax())
+    centre = 0.5 * (edges[k] + edges[k + 1])
+    near = np.abs(z - centre) <= 0.005
+    return float(np.median(z[near]))
+
+
+def voxel_downsample(points: FloatArray, voxel: float) -> NDArray[np.intp]:
+    """Indices of one point per occupied ``voxel`` cube (the first in input order)."""
+    key = np.floor(points / voxel).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return np.sort(first)
+
+
+@register("antipodal")
+class AntipodalDetector(Detector):
+    """Classical antipodal sampling on the depth cloud (GPD / Dex-Net style, no learning)."""
+
+    def __init__(self, n_seeds: int = 200, n_angles: int = 12, n_tilted_angles: int = 6,
+                 tilts_deg: tuple[float, ...] = (20.0,), n_azimuths: int = 4,
+                 pad_depths: tuple[float, ...] = (0.02, 0.03), mu: float = 0.5,
+                 voxel: float = 0.004, neighbours: int = 1024, top_k: int = 100, seed: int = 0,
+                 geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
+        self.n_seeds = n_seeds
+        dirs = approach_directions(tilts_deg, n_azimuths)
+        self.rotations = np.concatenate([grasp_rotations(dirs[:1], n_angles),
+                                         grasp_rotations(dirs[1:], n_tilted_angles)])
+        self.tilt_cos = -self.rotations[:, 2, 0]
+        self.pad_depths = np.asarray(pad_depths, dtype=np.float64)
+        self.mu = mu
+        self.voxel = voxel
+        self.neighbours = neighbours
+        self.top_k = top_k
+        self.geometry = geometry
+        self.width_margin = 0.002
+        self.fingertip_clearance = 0.008
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """Re-seed the point sampler (one stream per episode)."""
+        self._rng = np.random.default_rng(seed)
+
+    # ------------------------------------------------------------------ pipeline
+    def detect(self, obs: Observation) -> GraspSet:
+        cloud = self._cloud(obs)
+        if cloud is None:
+            return GraspSet.empty()
+        pts, nrm, table_z = cloud
+        tree = cKDTree(pts)
+        seeds = self._rng.choice(len(pts), size=min(self.n_seeds, len(pts)), replace=False)
+        tree_xy = cKDTree(pts[:, :2])
+        parts = [self._evaluate(pts, nrm, tree_xy, seeds[s:s + 16], table_z)
+                 for s in range(0, len(seeds), 16)]
+        C = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        if len(C["width"]) == 0:
+            return GraspSet.empty()
+        poses = np.tile(np.eye(4), (len(C["width"]), 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = C["R"], C["t"]
+        free = collision_free(pts, poses, C["width"], C["depth"], table_z,
+                              geometry=self.geometry, tree=tree)
+        k = np.flatnonzero(free)
+        if k.size == 0:
+            return GraspSet.empty()
+        fat = replace(self.geometry, finger_thickness=self.geometry.finger_thickness + 0.01,
+                      finger_width=self.geometry.finger_width + 0.02)
+        roomy = collision_free(pts, poses[k], C["width"][k], C["depth"][k], table_z + 0.005,
+                               geometry=fat, tree=tree)
+        score = C["quality"][k] * np.where(roomy, 1.0, 0.85)
+        sel = grasp_nms(C["R"][k], C["t"][k], score, 0.03, 30.0, self.top_k)
+        k = k[sel]
+        return to_camera_graspset(obs.world_T_cam, C["R"][k], C["t"][k], score[sel],
+                                  C["width"][k], C["depth"][k], -1, self.geometry.pad_width)
+
+    def _cloud(self, obs: Observation) -> tuple[FloatArray, FloatArray, float] | None:
+        """Downsampled world points above the table, their world normals, and the table z."""
+        depth = np.asarray(obs.depth)
+        valid = np.isfinite(depth) & (depth > 0)
+        if valid.sum() < 50:
+            return None
+        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        P = depth_to_points(depth, obs.K)[valid] @ T[:3, :3].T + T[:3, 3]
+        N = normals_from_depth(depth, obs.K)[valid] @ T[:3, :3].T
+        table_z = estimate_table_height(P[:, 2])
+        above = P[:, 2] > table_z + 0.01
+        if above.sum() < 20:
+            return None
+        P, N = P[above], N[above]
+        keep = voxel_downsample(P, self.voxel)
+        return P[keep], N[keep], table_z
+
+    def _neighbourhoods(self, pts: FloatArray, tree_xy: cKDTree,
+                        seeds: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        """Padded index sets ``(S, K)`` + mask of the points that can enter a seed's footprint.
+
+        The footprint (``|y'| ≤ 42.5``, ``|z'| ≤ 11`` mm) turns about the approach line through
+        the seed, so it stays in the vertical column of radius 44 mm around the seed (50 mm
+        with slack for 20° tilts); only points at most 5 cm below the seed can be above the
+        fingertip plane (the first surface is at or above the seed). At most ``neighbours``
+        per seed are kept, the highest first.
+        """
+        lists = tree_xy.query_ball_point(pts[seeds, :2], 0.05)
+        rows = []
+        for s, idx in zip(seeds, lists):
+            idx = np.asarray(idx, dtype=np.intp)
+            idx = idx[pts[idx, 2] >= pts[s, 2] - 0.05]
+            if idx.size > self.neighbours:
+                idx = idx[np.argsort(-pts[idx, 2], kind="stable")[:self.neighbours]]
+            rows.append(idx)
+        k = max(max(len(r) for r in rows), 1)
+        nb = np.zeros((len(rows), k), dtype=np.intp)
+        have = np.zeros((len(rows), k), dtype=bool)
+        for i, r in enumerate(rows):
+            nb[i, :len(r)], have[i, :len(r)] = r, True
+        return nb, have
+
+    def _evaluate(self, pts: FloatArray, nrm: FloatArray, tree_xy: cKDTree, seeds: NDArray[np.intp],
+                  table_z: float) -> dict[str, FloatArray]:
+        """Grasp candidates around ``seeds``: all frames × depths, filtered, scored.
+
+        Stage 1 (every seed × frame × depth, float32): first surface, fingertip level,
+        footprint contacts and width. Stage 2 (survivors only): antipodality per side.
+        """
+        g = self.geometry
+        R = self.rotations                                             # (A, 3, 3)
+        nb, have = self._neighbourhoods(pts, tree_xy, seeds)          # (S, K)
+        rel = (pts[nb] - pts[seeds][:, None]).astype(np.float32)       # (S, K, 3) world
+        L = np.matmul(rel[:, None], R[None].astype(np.float32))        # (S, A, K, 3) frame
+        x, y, z = L[..., 0], L[..., 1], L[..., 2]
+        strip = have[:, None] & (np.abs(z) <= g.pad_width / 2) & (np.abs(y) <= HALF_WINDOW)
+        xtop = np.where(strip, x, np.inf).min(-1).astype(np.float64)  # (S, A) first surface
+        # Table-safe pad-centre depths (approach line through the seed).
+        a_z = R[:, 2, 0][None]
+        with np.errstate(invalid="ignore"):
+            z_top = pts[seeds][:, 2][:, None] + xtop * a_z
+            d_lim = (z_top - table_z - self.fingertip_clearance) / -a_z - g.pad_length / 2
+        d = np.minimum(self.pad_depths[None, None], d_lim[..., None])  # (S, A, D)
+        ok = np.isfinite(xtop)[..., None] & (d >= 0.008)
+        tip = np.where(ok, xtop[..., None] + d + g.pad_length / 2, -np.inf)
+        F = strip[:, :, None] & (x[:, :, None] <= tip[..., None].astype(np.float32))  # (S,A,D,K)
+        yb = y[:, :, None]
+        ymax = np.where(F, yb, -np.inf).max(-1).astype(np.float64)
+        ymin = np.where(F, yb, np.inf).min(-1).astype(np.float64)
+        wc = ymax - ymin
+        ok &= (F.sum(-1) >= 8) & (wc >= 0.005) & (wc <= 0.080)
+        ok &= (ymax < HALF_WINDOW - 0.003) & (ymin > -HALF_WINDOW + 0.003)
+        si, ai, di = np.nonzero(ok)
+        # Nearby seeds give the same grasp: keep one per frame, depth and 4 mm cell.
+        Rg = R[ai]
+        dpc = d[si, ai, di]
+        ymid = 0.5 * (ymax[si, ai, di] + ymin[si, ai, di])
+        tcp = (pts[seeds][si] + Rg[:, :, 0] * (xtop[si, ai] + dpc)[:, None]
+               + Rg[:, :, 1] * ymid[:, None])
+        key = np.column_stack([ai, di, np.floor(tcp / 0.004).astype(np.int64)])
+        first = np.sort(np.unique(key, axis=0, return_index=True)[1])
+        si, ai, di = si[first], ai[first], di[first]
+        Rg, dpc, tcp = Rg[first], dpc[first], tcp[first]
+        # Stage 2: antipodality of the survivors, from their own neighbour sets.
+        Fc = F[si, ai, di]                                             # (C, K)
+        Lc = L[si, ai]
+        Nc = np.matmul(nrm[nb[si]].astype(np.float32), R[ai].astype(np.float32))
+        cos_p = _side_cos(Fc, Lc, Nc, ymax[si, ai, di], +1.0)
+        cos_m = _side_cos(Fc, Lc, Nc, ymin[si, ai, di], -1.0)
+        cmu = np.cos(np.arctan(self.mu))
+        width = wc[si, ai, di] + self.width_margin
+        keep = (cos_p >= cmu) & (cos_m >= cmu)
+        keep &= lowest_fingertip_z(Rg, tcp, width, g) >= table_z + self.fingertip_clearance
+        anti = 0.5 + 0.5 * (np.minimum(cos_p, cos_m) - cmu) / (1 - cmu)
+        height = 0.9 + 0.1 * np.clip((z_top[si, ai] - table_z) / 0.15, 0, 1)
+        margin = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
+        quality = anti * self.tilt_cos[ai] * height * margin
+        k = keep
+        return {"R": Rg[k], "t": (tcp - Rg[:, :, 0] * dpc[:, None])[k], "width": width[k],
+                "depth": dpc[k] + g.pad_length / 2, "quality": quality[k]}
+
+
+_ZBINS = np.array([-0.00825, -0.00275, 0.00275, 0.00825])  # centres of 4 bins across the pad
+
+
+def _side_cos(F: NDArray[np.bool_], L: NDArray[np.float32], N: NDArray[np.float32],
+              yext: FloatArray, sign: float) -> FloatArray:
+    """``cos φ · cos ψ`` of one finger's contact (``sign`` +1: the +y' finger), shape (C,).
+
+    ``F`` (C, K) footprint mask, ``L``/``N`` (C, K, 3) neighbour points/normals in the grasp
+    frame, ``yext`` the contact's ``y'``. ``φ``: the silhouette's angle to the finger plane,
+    ``atan |dy/dz|`` of a least-squares line through the extreme ``y'`` of four z'-bins
+    across the pad. ``ψ``: tilt of the contact surface, ``cos ψ`` = the x'–y' normal's cosine
+    to ``±y'`` averaged over the band within 4 mm of the extreme; a normal facing the approach
+    origin (``−n·x' ≥ cos 30°``) is a top face at its edge, i.e. a wall below it (``cos ψ =
+    1``); a band without normals counts as a wall too.
+    """
+    y, z = sign * L[..., 1], L[..., 2]
+    bins = np.clip(np.floor((z + 0.011) / 0.0055), 0, 3)
+    ext = np.stack([np.where(F & (bins == b), y, -np.inf).max(-1) for b in range(4)], -1)
+    w = np.isfinite(ext)                                               # (C, 4)
+    n = w.sum(-1)
+    zm = np.where(w, _ZBINS, 0).sum(-1) / np.maximum(n, 1)
+    em = np.where(w, ext, 0).sum(-1) / np.maximum(n, 1)
+    dz = np.where(w, _ZBINS - zm[:, None], 0)
+    slope = (dz * np.where(w, ext - em[:, None], 0)).sum(-1) / np.maximum((dz**2).sum(-1), 1e-12)
+    cos_phi = np.where(n >= 2, 1 / np.sqrt(1 + slope**2), 0.0)
+    band = F & (y >= sign * yext[:, None] - 0.004)
+    nx, ny = N[..., 0], sign * N[..., 1]
+    nn = np.hypot(nx, ny)
+    has_n = band & (nn > 1e-6)
+    c = np.where(-nx >= np.cos(np.pi / 6) * nn, 1.0, ny / np.maximum(nn, 1e-12))
+    m = has_n.sum(-1)
+    cos_psi = np.where(m > 0, np.where(has_n, c, 0.0).sum(-1) / np.maximum(m, 1), 1.0)
+    return cos_phi * cos_psi
