@@ -25,8 +25,11 @@ collision reflex, as the Franka controller's) and the arm retreats. A reference 
 reach the grasp pose (the IK keeps the hand ``table_clearance`` above the table) is also
 reported as not reached.
 
-Measured (scene of tests/test_executor.py, 2 shared CPU cores, see the report in the commit):
-one top-down box pick-and-place is ~6.5 s simulated, ~0.5 s wall (physics ~60 %, IK ~25 %).
+Measured, 2 shared CPU cores (numbers in the commit log). Test scene of
+tests/test_executor.py (primitive objects): one pick-and-place is 5.7–8.8 s simulated
+(mean 7.0 s) and ~0.2 s wall: physics 73 %, IK 23 % (0.15 ms per mink step, ~300 steps
+plus two ~1 ms reachability solves), other 4 %. Table-4 scenes (mesh objects, oracle
+detector, 52 attempts): 6.9 s simulated, 1.2 s wall, of which physics 92 %, IK 7 %.
 """
 
 from __future__ import annotations

@@ -39,8 +39,9 @@ SPEED_FRACTION = 0.8
 class IKConfig:
     position_cost: float = 1.0
     orientation_cost: float = 0.5
-    # The posture task only has to pick one arm configuration out of the 1-D redundancy; at
-    # 1e-3 it biases the converged TCP by < 0.1 mm (1e-2: ~0.5 mm, measured on a grasp pose).
+    # The posture task only has to pick one arm configuration out of the 1-D redundancy (in
+    # that direction nothing else competes, so a small cost suffices); 1e-3 keeps its pull on
+    # the TCP negligible (the 50 Hz reference settles to < 1 mm of the target; measured).
     posture_cost: float = 1e-3
     damping: float = 1e-3  # Levenberg–Marquardt style regulariser λ of the QP
     table_clearance: float = 0.005  # minimum hand–table distance (m) the IK keeps
@@ -113,6 +114,8 @@ class _TableClearance(mink.CollisionAvoidanceLimit):
     ``solve``) and one step could pass the table: a TCP target 3 cm below the table top was
     met to 6 mm below with the fingertips 2.4 cm inside. Evaluating at ``dt = 1`` restores
     ``Δd ≤ gain · (d − d_min)``: each step closes at most ``gain`` of the remaining margin.
+    Still linearised (one witness point per pair): held against the table by an unreachable
+    target the hand creeps ~0.04 mm per step (measured), so it is a guard, not an exact wall.
     """
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float):

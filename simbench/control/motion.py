@@ -26,12 +26,15 @@ MIN_JERK_PEAK = 1.875  # peak/mean speed ratio of the minimum-jerk profile
 class SpeedLimits:
     """Peak Cartesian speeds of the TCP (m/s, rad/s).
 
-    The Panda's Cartesian limit is 1.7 m/s / 2.5 rad/s (Franka datasheet); free moves use about
-    a third of it. The IK's joint-speed limit (60 % of the datasheet joint speeds) caps joint 7
-    at 1.57 rad/s, so ``angular`` stays below that (a pure wrist turn is joint 7 alone).
-    ``approach`` is for the contact-rich stretches: the advance onto the object and the lift.
-    At 0.15 m/s the position servos' residual lag is < 1 mm and a 0.5 kg object feels at most
-    5.77 · 0.2 m / (1.875 · 0.2 / 0.15)² ≈ 0.2 m/s² extra during a 20 cm lift.
+    The Panda's Cartesian limits are 1.7 m/s and 2.5 rad/s (Franka datasheet); free moves use
+    about half. A pure wrist turn is joint 7 alone, capped by the IK's joint-speed limit
+    (80 % of the datasheet's 2.61 rad/s = 2.09 rad/s), so ``angular`` stays just below it.
+    ``approach`` is the advance onto the object (contact-rich: the pads pass 1 cm from it;
+    tracking error there measured < 2 mm). ``lift`` carries the object up 20 cm: its peak
+    acceleration is 5.77 · 0.2 m / (1.875 · 0.2 / 0.35)² ≈ 1 m/s², well inside what a 100 N
+    grip holds (a 0.5 kg object needs 2 · μ · F ≥ m (g + a): 5.4 N ≪ 2 · 0.8 · 100 N). The
+    0.8 m/s transfer to the bin peaks at ~2 m/s² (measured: no slip of 0.1–0.5 kg objects).
+    Together these make one pick-and-place ~6–9 s of simulated time (measured).
     """
 
     linear: float = 0.8
