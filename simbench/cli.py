@@ -8,6 +8,8 @@ print one line to stderr and exit 2 before anything is written.
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from pathlib import Path
 
@@ -38,26 +40,136 @@ def _nonneg_int(text: str) -> int:
     return value
 
 
+def _nonneg_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text}")
+    return value
+
+
+def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
+    """The run configuration from the flags; with --resume, the manifest fills the rest."""
+    from simbench.config import load_suite
+    from simbench.run import (
+        MANIFEST,
+        ConfigMismatchError,
+        RunConfig,
+        config_from_manifest,
+        load_manifest,
+    )
+
+    base = None
+    if args.resume:
+        if out is None:
+            raise UsageError("--resume needs --out DIR (the run to resume)")
+        manifest = load_manifest(out)
+        if manifest is None:
+            raise UsageError(f"nothing to resume: {out} has no readable {MANIFEST}")
+        try:
+            base = config_from_manifest(manifest)
+        except ConfigMismatchError as exc:
+            raise UsageError(str(exc)) from None
+    elif args.detector is None:
+        raise UsageError("--detector is required (or --resume --out DIR)")
+    if args.suite is not None or base is None:
+        suite = load_suite(args.suite or "table4")
+        suite_toml = Path(suite.source).read_text() if suite.source and Path(suite.source).is_file() else ""
+    else:
+        suite, suite_toml = base.suite, base.suite_toml
+    track = args.track or ("all" if base is None else None)
+    if track is None:
+        tracks = base.tracks
+    else:
+        tracks = tuple(suite.tracks) if track == "all" else (suite.track(track).name,)
+    pick = lambda flag, field, default: flag if flag is not None else (getattr(base, field) if base else default)
+    timeout = args.detect_timeout if args.detect_timeout is not None else (
+        base.detect_timeout if base else 30.0)
+    return RunConfig(detector=args.detector or base.detector, suite=suite, tracks=tracks,
+                     scenes=pick(args.scenes, "scenes", 7), trials=pick(args.trials, "trials", 1),
+                     seed=pick(args.seed, "seed", 0), detect_timeout=timeout or None, suite_toml=suite_toml)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run the benchmark and print Table 4."""
-    from simbench.config import load_suite
     from simbench.detectors.registry import UnknownDetectorError, get_detector
-    from simbench.run import RunConfig, run_benchmark
+    from simbench.progress import make_progress
+    from simbench.results_store import StoreError
+    from simbench.run import (
+        ConfigMismatchError,
+        RunOptions,
+        check_resumable,
+        run_benchmark,
+    )
+    from simbench.runner import RunError, ray_available
 
-    suite = load_suite(args.suite)
-    tracks = tuple(suite.tracks) if args.track == "all" else (suite.track(args.track).name,)
-    out = Path(args.out) if args.out else Path("runs") / f"{args.detector.replace(':', '_')}-{suite.name}"
-    if out.exists() and not out.is_dir():
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is a file, not a folder")
+    cfg = _run_config(args, out)
+    if out is None:
+        out = Path("runs") / f"{cfg.detector.replace(':', '_')}-{cfg.suite.name}"
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out} is a file, not a folder")
     try:
-        get_detector(args.detector)  # fail before anything is written
+        get_detector(cfg.detector)  # fail before anything is written
     except UnknownDetectorError as exc:
         raise UsageError(str(exc)) from None
-    cfg = RunConfig(detector=args.detector, suite=suite, tracks=tracks, scenes=args.scenes,
-                    trials=args.trials, seed=args.seed)
-    report = run_benchmark(cfg, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
-    print(report)
+    try:
+        check_resumable(cfg, out)
+    except ConfigMismatchError as exc:
+        raise UsageError(str(exc)) from None
+    if args.backend == "ray" and not ray_available():
+        raise UsageError("--backend ray needs Ray: pip install 'simbench[ray]'")
+    if args.ray_address and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
+    opts = RunOptions(workers=args.workers or os.cpu_count() or 1, backend=args.backend,
+                      ray_address=args.ray_address, video=args.video)
+    try:
+        result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts)
+    except StoreError as exc:
+        raise UsageError(str(exc)) from None
+    except RunError as exc:
+        print(f"simbench: error: {exc}", file=sys.stderr)
+        return 1
+    print(result.report)
+    print(f"{result.finished}/{result.total} episodes; {result.health}", file=sys.stderr)
     print(f"results in {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_baseline(args: argparse.Namespace) -> int:
+    """Write a regression baseline from a run directory."""
+    from simbench.gate import GateError, write_baseline
+
+    try:
+        baseline = write_baseline(Path(args.run), Path(args.out))
+    except GateError as exc:
+        raise UsageError(str(exc)) from None
+    counts = "; ".join(f"{t} {c['successes']}/{c['attempts']}" for t, c in baseline["tracks"].items())
+    print(f"baseline {args.out}: {counts}")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """CI gate: exit 1 with a one-line reason when the success rate dropped significantly."""
+    from simbench.gate import GateError, check_run, config_note
+
+    try:
+        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha)
+        note = config_note(Path(args.run), Path(args.baseline))
+    except GateError as exc:
+        raise UsageError(str(exc)) from None
+    for line in result.lines:
+        print(line)
+    if note:
+        print(note, file=sys.stderr)
+    if result.failed:
+        print(f"simbench check: FAIL: {result.reason}", file=sys.stderr)
+        return 1
+    print(f"simbench check: pass: {result.reason}")
     return 0
 
 
@@ -103,12 +215,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "settle":
         from simbench.bench import bench_settle
 
-        print(bench_settle(args.suite, scenes=args.scenes))
+        print(bench_settle(args.suite, scenes=args.scenes or 7))
         return 0
     if args.what == "depth":
         from simbench.bench import bench_depth
 
-        print(bench_depth(args.suite, scenes=args.scenes))
+        print(bench_depth(args.suite, scenes=args.scenes or 7))
+        return 0
+    if args.what == "run":
+        from simbench.bench_run import bench_run
+
+        backends = tuple(b for b in args.backends.split(",") if b)
+        unknown = [b for b in backends if b not in ("local", "ray")]
+        if unknown or not backends:
+            raise UsageError(f"--backends: expected a comma list of local, ray; got {args.backends!r}")
+        print(bench_run(args.suite, args.detector, args.track, scenes=args.scenes or 2, trials=args.trials,
+                        workers=args.workers or os.cpu_count() or 1, backends=backends))
         return 0
     raise UsageError(f"unknown benchmark {args.what!r}")
 
@@ -138,15 +260,42 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("run", help="run the benchmark with a detector and print Table 4")
-    p.add_argument("--detector", required=True,
-                   help="registered name (see `simbench detectors`), an entry point, or module:Class")
-    p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")
-    p.add_argument("--track", default="all", help="a track of the suite, or all (default all)")
-    p.add_argument("--scenes", type=_positive_int, default=7, help="scenes per track (default 7)")
-    p.add_argument("--trials", type=_positive_int, default=1, help="clear-the-table episodes per scene (default 1)")
-    p.add_argument("--seed", type=_nonneg_int, default=0, help="run seed: layouts and noise (default 0)")
-    p.add_argument("--out", default=None, help="run directory (default runs/<detector>-<suite>)")
+    p.add_argument("--detector", default=None,
+                   help="registered name (see `simbench detectors`), an entry point, or module:Class (required "
+                        "unless --resume)")
+    p.add_argument("--suite", default=None, help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--track", default=None, help="a track of the suite, or all (default all)")
+    p.add_argument("--scenes", type=_positive_int, default=None, help="scenes per track (default 7)")
+    p.add_argument("--trials", type=_positive_int, default=None, help="clear-the-table episodes per scene (default 1)")
+    p.add_argument("--seed", type=_nonneg_int, default=None, help="run seed: layouts and noise (default 0)")
+    p.add_argument("--out", default=None, help="run directory (default runs/<detector>-<suite>); rerunning into "
+                                               "it plays only the episodes not done yet")
+    p.add_argument("--resume", action="store_true",
+                   help="resume the run in --out with its saved configuration (flags given must match it)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help=f"worker processes (default: the CPU count, {os.cpu_count()})")
+    p.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local: a process pool on this machine (default); ray: Ray actors")
+    p.add_argument("--ray-address", default=None,
+                   help="Ray cluster address for --backend ray (default: start a local Ray)")
+    p.add_argument("--detect-timeout", type=_nonneg_float, default=None,
+                   help="seconds a detect() call may take before it is a detector_error (default 30; 0 = no limit)")
+    p.add_argument("--video", action="store_true",
+                   help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("baseline", help="write a regression baseline (success counts per track) from a run")
+    p.add_argument("run", help="run directory")
+    p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. results/baselines/NAME.json)")
+    p.set_defaults(func=cmd_baseline)
+
+    p = sub.add_parser("check", help="CI regression gate: exit 1 when a run's success rate is significantly "
+                                     "below a baseline's")
+    p.add_argument("run", help="run directory")
+    p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
+    p.add_argument("--alpha", type=float, default=0.05,
+                   help="false-alarm level of the whole gate, split over the tracks (default 0.05)")
+    p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("report", help="Table 4 from saved run directories, side by side")
     p.add_argument("runs", nargs="+", help="run directories")
@@ -162,13 +311,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (created)")
     p.set_defaults(func=cmd_scene)
 
-    p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism)")
-    p.add_argument("what", choices=["world", "settle", "depth"], help="what to benchmark")
+    p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism), "
+                                     "run (episodes/s by workers and backend)")
+    p.add_argument("what", choices=["world", "settle", "depth", "run"], help="what to benchmark")
     p.add_argument("--suite", default="table4", help="suite (default table4)")
     p.add_argument("--track", default="general", help="track (default general)")
     p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed repetitions (default 20)")
-    p.add_argument("--scenes", type=_positive_int, default=7, help="scenes per track for 'settle' and 'depth' (default 7)")
+    p.add_argument("--scenes", type=_positive_int, default=None,
+                   help="scenes per track for 'settle' and 'depth' (default 7) and 'run' (default 2)")
+    p.add_argument("--detector", default="antipodal", help="detector for 'run' (default antipodal)")
+    p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' (default 2)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="W of 'run': 1 worker vs W (default: the CPU count)")
+    p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("detectors", help="list registered detectors, one line each")

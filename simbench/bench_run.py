@@ -1,0 +1,90 @@
+"""``simbench bench run``: episodes/s and attempts/s for 1 vs W workers, local pool vs Ray.
+
+Every configuration plays the same episodes (one suite, detector, scenes × trials) into its
+own temporary run directory through :func:`simbench.run.run_benchmark`, so the numbers
+include everything a user waits for: worker start (imports, scene builds), the episodes,
+the durable store and the table rewrites. Ray's own start (``ray.init``) is timed apart and
+left out of its rate, since a cluster is started once for many runs. The table ends with
+whether all configurations produced identical tables (less the ``_s`` timing columns).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from simbench.config import load_suite
+
+__all__ = ["BenchRow", "bench_run", "tables_without_timings"]
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    backend: str
+    workers: int
+    episodes: int
+    attempts: int
+    wall_s: float  # whole run, less the backend start
+    startup_s: float  # ray.init (0 for the local pool)
+
+    @property
+    def episodes_per_s(self) -> float:
+        return self.episodes / self.wall_s
+
+    @property
+    def attempts_per_s(self) -> float:
+        return self.attempts / self.wall_s
+
+
+def tables_without_timings(run_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The attempts and episodes tables of a run less the ``_s`` timing columns."""
+    att = pd.read_parquet(Path(run_dir) / "attempts.parquet")
+    eps = pd.read_parquet(Path(run_dir) / "episodes.parquet")
+    return (att[[c for c in att.columns if not c.endswith("_s")]],
+            eps[[c for c in eps.columns if not c.endswith("_s")]])
+
+
+def _one(suite_name: str, detector: str, track: str, scenes: int, trials: int, backend: str, workers: int,
+         root: Path) -> tuple[BenchRow, Path]:
+    from simbench.progress import Progress
+    from simbench.run import RunConfig, RunOptions, run_benchmark
+
+    suite = load_suite(suite_name)
+    tracks = tuple(suite.tracks) if track == "all" else (suite.track(track).name,)
+    cfg = RunConfig(detector=detector, suite=suite, tracks=tracks, scenes=scenes, trials=trials)
+    out = root / f"{backend}-{workers}"
+    t0 = time.perf_counter()
+    result = run_benchmark(cfg, out, progress=Progress(), options=RunOptions(workers=workers, backend=backend))
+    wall = time.perf_counter() - t0 - result.stats.startup_s
+    _, eps = tables_without_timings(out)
+    return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, result.stats.startup_s), out
+
+
+def bench_run(suite: str, detector: str, track: str, scenes: int, trials: int, workers: int,
+              backends: tuple[str, ...] = ("local", "ray")) -> str:
+    """Run the configurations and return the table as text."""
+    configs = [("local", 1)] + [(b, workers) for b in backends if (b, workers) != ("local", 1)]
+    rows: list[BenchRow] = []
+    with tempfile.TemporaryDirectory(prefix="simbench-bench-") as tmp:
+        outs = []
+        for backend, w in configs:
+            row, out = _one(suite, detector, track, scenes, trials, backend, w, Path(tmp))
+            rows.append(row)
+            outs.append(out)
+        ref = tables_without_timings(outs[0])
+        same = all(all(a.equals(b) for a, b in zip(ref, tables_without_timings(o))) for o in outs[1:])
+    base = rows[0].episodes_per_s
+    lines = [(f"simbench bench run — suite {suite}, track {track}, detector {detector}, {scenes} scenes × "
+              f"{trials} trials ({rows[0].episodes} episodes, {rows[0].attempts} attempts)"),
+             (f"  {'backend':<8}{'workers':>8}{'wall s':>9}{'episodes/s':>12}{'attempts/s':>12}{'speed-up':>10}"
+              f"{'start s':>9}")]
+    for r in rows:
+        lines.append(f"  {r.backend:<8}{r.workers:>8}{r.wall_s:>9.1f}{r.episodes_per_s:>12.3f}"
+                     f"{r.attempts_per_s:>12.3f}{r.episodes_per_s / base:>9.2f}x{r.startup_s:>9.1f}")
+    lines.append("  (wall s: the whole run less the backend start; start s: ray.init)")
+    lines.append(f"  tables identical across configurations (less _s columns): {'yes' if same else 'NO'}")
+    return "\n".join(lines)

@@ -1,0 +1,418 @@
+"""Episode scheduling over worker processes: a local spawn pool or Ray, with retries.
+
+The runner hands episode keys ``(track, scene, trial)`` to W workers, one at a time each,
+so it always knows which episode a worker is playing:
+
+- scene affinity: a free worker gets the next trial of the scene it last played; when that
+  scene has none left it takes the scene with the fewest busy workers and most trials left.
+  A worker therefore builds each scene's model once (``simbench.worker``);
+- ``local``: W processes started with ``spawn`` (no inherited MuJoCo/GL state), talking
+  over pipes; a worker's death shows on its process sentinel;
+- ``ray``: W Ray actors running the same :class:`~simbench.worker.EpisodeWorker`, each
+  episode a task on an actor; a local Ray (``ray.init(num_cpus=W)``) without an address, a
+  cluster with one (simbench and the detector must be importable there);
+- a worker that dies (or outlives ``episode_timeout``, then it is killed) is reported, its
+  episode goes back to the front of the queue once, and fails for good the second time;
+- results arrive through callbacks in completion order; the caller makes them durable.
+
+Results are independent of the backend, W and the schedule (see ``simbench.worker``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from typing import Any, Protocol
+
+from simbench.results_store import EpisodeKey
+from simbench.worker import (
+    EpisodeResult,
+    EpisodeWorker,
+    WorkerSpec,
+    thread_env,
+    worker_main,
+)
+
+__all__ = ["BACKENDS", "RunCallbacks", "RunError", "RunStats", "Scheduler", "ray_available", "run_episodes"]
+
+BACKENDS = ("local", "ray")
+SceneId = tuple[str, int]
+Event = tuple[int, str, Any]  # (slot, "ready" | "result" | "died" | "init_error", payload)
+
+
+class RunError(RuntimeError):
+    """The run cannot go on (no worker can start); the message is one line."""
+
+
+@dataclass
+class RunCallbacks:
+    on_result: Callable[[EpisodeResult, int], None]  # (result, tries)
+    on_failed: Callable[[EpisodeKey, str, int], None]  # (key, reason, tries)
+    on_note: Callable[[str, str], None] = lambda _kind, _msg: None  # ("death" | "error", message)
+    on_tick: Callable[[int], None] = lambda _busy: None  # about twice a second: busy workers
+
+
+@dataclass
+class RunStats:
+    startup_s: float = 0.0  # backend start (Ray's ray.init); worker imports are in the episodes
+    wall_s: float = 0.0
+    worker_deaths: int = 0
+    retried: int = 0
+    failed: int = 0
+    scene_builds: int = 0
+    pids: set[int] = field(default_factory=set)
+
+
+class Scheduler:
+    """Pending episodes grouped by scene, handed out with scene affinity."""
+
+    def __init__(self, keys: Iterable[EpisodeKey]) -> None:
+        self._pending: dict[SceneId, list[int]] = {}
+        for track, scene, trial in keys:
+            self._pending.setdefault((track, scene), []).append(trial)
+        self._order = {s: i for i, s in enumerate(self._pending)}
+        for trials in self._pending.values():
+            trials.sort()
+
+    def __len__(self) -> int:
+        return sum(len(t) for t in self._pending.values())
+
+    def take(self, prefer: SceneId | None, busy: Counter[SceneId]) -> EpisodeKey | None:
+        if prefer is None or not self._pending.get(prefer):
+            open_scenes = [s for s, t in self._pending.items() if t]
+            if not open_scenes:
+                return None
+            prefer = min(open_scenes, key=lambda s: (busy[s], -len(self._pending[s]), self._order[s]))
+        trial = self._pending[prefer].pop(0)
+        return (prefer[0], prefer[1], trial)
+
+    def put_back(self, key: EpisodeKey) -> None:
+        """A retried episode goes first in its scene."""
+        self._pending.setdefault((key[0], key[1]), []).insert(0, key[2])
+        self._order.setdefault((key[0], key[1]), len(self._order))
+
+
+class _Pool(Protocol):
+    startup_s: float
+
+    def start(self) -> None: ...
+    def submit(self, slot: int, key: EpisodeKey) -> None: ...
+    def poll(self, timeout: float) -> list[Event]: ...
+    def restart(self, slot: int) -> None: ...
+    def kill(self, slot: int) -> None: ...
+    def close(self) -> None: ...
+
+
+@contextmanager
+def _environ(values: dict[str, str]) -> Iterator[None]:
+    """Temporarily set environment variables (spawned children copy the environment)."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _exit_message(code: int | None) -> str:
+    if code is None:
+        return "exit status unknown"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+class LocalPool:
+    """W ``spawn`` processes running :func:`simbench.worker.worker_main`."""
+
+    def __init__(self, spec: WorkerSpec, workers: int) -> None:
+        self.spec, self.workers, self.startup_s = spec, workers, 0.0
+        self._ctx = mp.get_context("spawn")
+        self._procs: dict[int, tuple[Any, Connection]] = {}
+
+    def start(self) -> None:
+        for slot in range(self.workers):
+            self._spawn(slot)
+
+    def _spawn(self, slot: int) -> None:
+        here, there = self._ctx.Pipe(duplex=True)
+        proc = self._ctx.Process(target=worker_main, args=(there, self.spec), name=f"simbench-worker-{slot}",
+                                 daemon=True)
+        with _environ(thread_env()):
+            proc.start()
+        there.close()
+        self._procs[slot] = (proc, here)
+
+    def submit(self, slot: int, key: EpisodeKey) -> None:
+        try:
+            self._procs[slot][1].send(key)
+        except OSError:
+            pass  # it died: its sentinel reports that on the next poll
+
+    def poll(self, timeout: float) -> list[Event]:
+        owner: dict[Any, int] = {}
+        for slot, (proc, conn) in self._procs.items():
+            owner[conn] = slot
+            owner[proc.sentinel] = slot
+        events: list[Event] = []
+        dead: set[int] = set()
+        for obj in wait(list(owner), timeout):
+            slot = owner[obj]
+            if slot in dead:
+                continue
+            proc, conn = self._procs[slot]
+            try:
+                while conn.poll():  # messages sent before a death are still delivered
+                    kind, payload = conn.recv()
+                    events.append((slot, kind, payload))
+                    if kind == "init_error":
+                        dead.add(slot)
+            except (EOFError, OSError):
+                pass
+            if not proc.is_alive() and slot not in dead:
+                proc.join(1.0)
+                events.append((slot, "died", _exit_message(proc.exitcode)))
+                dead.add(slot)
+        return events
+
+    def restart(self, slot: int) -> None:
+        proc, conn = self._procs.pop(slot)
+        conn.close()
+        if proc.is_alive():
+            proc.kill()
+        proc.join(5.0)
+        self._spawn(slot)
+
+    def kill(self, slot: int) -> None:
+        proc, _ = self._procs[slot]
+        if proc.is_alive():
+            proc.kill()
+
+    def close(self) -> None:
+        for proc, conn in self._procs.values():
+            try:
+                conn.send(None)
+            except OSError:
+                pass
+        deadline = time.monotonic() + 5.0
+        for proc, conn in self._procs.values():
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
+            conn.close()
+        self._procs.clear()
+
+
+class _RayWorker:
+    """Ray actor body: the same worker as a local process."""
+
+    def __init__(self, spec: WorkerSpec, path: list[str]) -> None:
+        for p in reversed(path):  # plug-in detectors importable from the driver's sys.path
+            if p not in sys.path:
+                sys.path.insert(0, p)
+        self.worker = EpisodeWorker(spec)
+
+    def ready(self) -> int:
+        return os.getpid()
+
+    def run(self, key: EpisodeKey) -> EpisodeResult:
+        return self.worker.run(tuple(key))  # type: ignore[arg-type]
+
+
+def ray_available() -> bool:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class RayPool:
+    """W Ray actors; ``address`` None starts (and later stops) a local Ray of W CPUs."""
+
+    def __init__(self, spec: WorkerSpec, workers: int, address: str | None = None) -> None:
+        import ray
+
+        self._ray, self.spec, self.workers = ray, spec, workers
+        self._owns = not ray.is_initialized()
+        t0 = time.perf_counter()
+        if self._owns:
+            env = thread_env()
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                      "runtime_env": {"env_vars": env}, "configure_logging": False}
+            if address:
+                ray.init(address=address, **kwargs)
+            else:
+                ray.init(num_cpus=workers, **kwargs)
+        self.startup_s = time.perf_counter() - t0
+        self._cls = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(_RayWorker)
+        self._actors: dict[int, Any] = {}
+        self._refs: dict[Any, tuple[int, str]] = {}
+        self._path = [p for p in sys.path if p and os.path.isdir(p)]
+
+    def start(self) -> None:
+        for slot in range(self.workers):
+            self._spawn(slot)
+
+    def _spawn(self, slot: int) -> None:
+        actor = self._cls.remote(self.spec, self._path)
+        self._actors[slot] = actor
+        self._refs[actor.ready.remote()] = (slot, "ready")
+
+    def submit(self, slot: int, key: EpisodeKey) -> None:
+        self._refs[self._actors[slot].run.remote(key)] = (slot, "result")
+
+    def poll(self, timeout: float) -> list[Event]:
+        ray = self._ray
+        if not self._refs:
+            time.sleep(timeout)
+            return []
+        done, _ = ray.wait(list(self._refs), num_returns=1, timeout=timeout)
+        if done:  # collect whatever else is ready too
+            done, _ = ray.wait(list(self._refs), num_returns=len(self._refs), timeout=0)
+        events: list[Event] = []
+        for ref in done:
+            slot, kind = self._refs.pop(ref)
+            try:
+                events.append((slot, kind, ray.get(ref)))
+            except ray.exceptions.RayActorError as exc:
+                creation = "creation task" in str(exc) and kind == "ready"
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                events.append((slot, "init_error" if creation else "died", f"Ray actor died: {first}"))
+            except ray.exceptions.RayError as exc:
+                events.append((slot, "died", f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"))
+        return events
+
+    def restart(self, slot: int) -> None:
+        self.kill(slot)
+        self._refs = {r: v for r, v in self._refs.items() if v[0] != slot}
+        self._spawn(slot)
+
+    def kill(self, slot: int) -> None:
+        actor = self._actors.get(slot)
+        if actor is not None:
+            self._ray.kill(actor, no_restart=True)
+
+    def close(self) -> None:
+        for slot in list(self._actors):
+            self.kill(slot)
+        self._actors.clear()
+        self._refs.clear()
+        if self._owns:
+            self._ray.shutdown()
+
+
+@dataclass
+class _Slot:
+    ready: bool = False
+    key: EpisodeKey | None = None
+    scene: SceneId | None = None
+    started: float = 0.0
+    watchdog: bool = False
+
+
+def _make_pool(spec: WorkerSpec, backend: str, workers: int, ray_address: str | None) -> _Pool:
+    if backend == "local":
+        return LocalPool(spec, workers)
+    if backend == "ray":
+        if not ray_available():
+            raise RunError("the ray backend needs Ray: pip install 'simbench[ray]'")
+        return RayPool(spec, workers, ray_address)
+    raise RunError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+
+
+def run_episodes(spec: WorkerSpec, keys: list[EpisodeKey], callbacks: RunCallbacks, *, workers: int = 1,
+                 backend: str = "local", ray_address: str | None = None, retries: int = 1,
+                 episode_timeout: float | None = None) -> RunStats:
+    """Play ``keys`` on ``workers`` workers; results and failures go to ``callbacks``."""
+    t_start = time.perf_counter()
+    stats = RunStats()
+    if not keys:
+        return stats
+    workers = max(1, min(workers, len(keys)))
+    pool = _make_pool(spec, backend, workers, ray_address)
+    stats.startup_s = pool.startup_s
+    sched, tries = Scheduler(keys), Counter[EpisodeKey]()
+    slots = [_Slot() for _ in range(workers)]
+    idle_deaths = 0
+    try:
+        pool.start()
+        while len(sched) or any(s.key for s in slots):
+            busy = Counter(s.scene for s in slots if s.key and s.scene)
+            for i, s in enumerate(slots):
+                if s.ready and s.key is None:
+                    key = sched.take(s.scene, busy)
+                    if key is None:
+                        break
+                    s.key, s.scene, s.started, s.watchdog = key, (key[0], key[1]), time.monotonic(), False
+                    busy[s.scene] += 1
+                    pool.submit(i, key)
+            for i, kind, payload in pool.poll(0.5):
+                s = slots[i]
+                if kind == "ready":
+                    s.ready = True
+                elif kind == "init_error":
+                    raise RunError(f"a worker could not start: {payload}")
+                elif kind == "result" and s.key is not None:
+                    key, s.key = s.key, None
+                    tries[key] += 1
+                    stats.pids.add(payload.pid)
+                    stats.scene_builds += int(payload.built_scene)
+                    if payload.error:
+                        stats.failed += 1
+                        callbacks.on_note("error", f"episode {_label(key)} failed: {payload.error}")
+                        callbacks.on_failed(key, payload.error, tries[key])
+                    else:
+                        callbacks.on_result(payload, tries[key])
+                elif kind == "died":
+                    stats.worker_deaths += 1
+                    why = f"killed by the watchdog after {episode_timeout:g} s" if s.watchdog else payload
+                    key, s.key, s.scene, s.ready = s.key, None, None, False
+                    if key is None:
+                        idle_deaths += 1
+                        callbacks.on_note("death", f"worker {i} died while idle ({why}); restarting it")
+                        if idle_deaths > 2 * workers + 2:
+                            raise RunError(f"workers keep dying before playing an episode ({why})")
+                    else:
+                        tries[key] += 1
+                        if tries[key] <= retries:
+                            stats.retried += 1
+                            sched.put_back(key)
+                            callbacks.on_note("death", f"worker {i} died playing {_label(key)} ({why}); retrying it")
+                        else:
+                            stats.failed += 1
+                            reason = f"worker died {tries[key]} times ({why})"
+                            callbacks.on_note("death", f"worker {i} died playing {_label(key)} ({why}); giving up on it")
+                            callbacks.on_failed(key, reason, tries[key])
+                    pool.restart(i)
+            if episode_timeout is not None:
+                now = time.monotonic()
+                for i, s in enumerate(slots):
+                    if s.key and not s.watchdog and now - s.started > episode_timeout:
+                        s.watchdog = True
+                        pool.kill(i)
+            callbacks.on_tick(sum(1 for s in slots if s.key))
+    finally:
+        pool.close()
+    stats.wall_s = time.perf_counter() - t_start
+    return stats
+
+
+def _label(key: EpisodeKey) -> str:
+    return f"{key[0]} scene {key[1]} trial {key[2]}"
