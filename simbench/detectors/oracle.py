@@ -3,30 +3,30 @@
 It is the ceiling of the benchmark: a failure with the oracle is a harness (robot, physics,
 executor) failure, not a detection failure. For every object, in the world frame:
 
-1. grasp frames: approaches straight down and tilted 15°/30° toward four azimuths, twelve
-   closing angles over 180° (:mod:`antipodal_sampling`); the approach line passes through
-   the centre of the object's extent along the closing axis (or, for objects wider than the
-   stroke, near each end, which finds rim/wall grasps on bowls);
-2. first surface: the smallest approach coordinate of the object's surface samples inside
-   the finger footprint; pad-centre levels 1.5 / 2.25 / 3 cm below it (and the deepest
-   level that keeps the fingertips 8 mm above the table, if shallower);
-3. contacts: the line through the pad centre along ``±y`` is intersected with the mesh
-   (vectorised 2-D point-in-triangle tests in the plane ⊥ y); each finger's contact is the
-   first hit coming from its side of the ±42.5 mm window. A hit on a back face means the
-   finger would start inside material: rejected;
-4. antipodal test (Nguyen 1988; Dex-Net 2.0, Mahler et al. 2017): both outward face
-   normals within the friction cone of μ = 0.5 about the closing axis,
-   ``n·(±y) ≥ cos(atan μ)``; the contact distance must be in [5, 80] mm (clearance to the
-   85 mm stroke); the object's surface inside the pad prism must not stick out past the
-   centre-line contacts (else the real first contact is off-centre);
-5. collision: :func:`simbench.gripper_model.collision_free` against surface samples of all
-   objects (the target's own samples outside the closing region included: mug handles,
-   bowl walls) and the table, with the 10 cm approach sweep;
-6. score ∈ (0, 1]: product of antipodality, approach verticality, gravity torque arm about
-   the contact axis, pile order (objects nothing rests on, resting-on-others first),
-   clearance (a fatter gripper also fits), opening margin and pad overlap.
+1. frames: approaches straight down and tilted 15°/30° toward four azimuths, twelve closing
+   angles over 180° (:mod:`antipodal_sampling`), about the centre of the object's box;
+2. lines ∥ the closing axis at pad-centre levels every 7.5 mm below the object's top and at
+   z' ∈ {−8, 0, 8} mm are cut with the mesh (2-D point-in-triangle tests in the plane ⊥ y).
+   Consecutive hits alternate between surfaces facing −y and +y: any pair (−, +) no wider
+   than 80 mm is a parallel-jaw grasp of the solid between them (a box across, a cup
+   across its walls, a bowl by its rim). Its pad centre must sit 0.5–3 cm below the first
+   surface of that segment's own footprint, its fingertips 8 mm above the table;
+3. touch contacts: within the pad prism (35 × 22 mm pads, the pre-shaped opening) each
+   closing pad first touches the object's extreme sample along ∓y. A touch inside the pad
+   has the pad normal as contact normal (flat pad on a face, edge or vertex), one on the pad
+   rim the surface normal. Antipodal (Nguyen 1988; Dex-Net 2.0, Mahler et al. 2017) when
+   the force line between the two contact patches (1.5 mm deep: the pad compliance) lies
+   in both friction cones of μ = 0.5: ``cos ≥ cos(atan μ)``. The grasp is re-centred between
+   the touches and must pass again (the opening moved);
+4. collision: :func:`simbench.gripper_model.collision_free` against surface samples of all
+   objects (the target's own outside the closing region included: mug handles, bowl walls)
+   and the table, with the 10 cm approach sweep;
+5. score ∈ (0, 1]: antipodality · verticality · gravity torque arm about the contact axis ·
+   opening margin · pad overlap · clearance (a fatter gripper fits too) · pile order
+   (objects nothing rests on first). Objects with no grasp at μ = 0.5 are retried at
+   μ = 0.9 (the MJCF pads have μ = 1.2) with the score halved.
 
-Grasps are returned in the camera frame; ``object_id`` is the scene object index.
+Grasps are returned in the camera frame, ``object_id`` = the scene object index, best first.
 Deterministic: surface samples use a fixed seed per object slot.
 """
 from __future__ import annotations
@@ -52,10 +52,9 @@ from simbench.gripper_model import (
     lowest_fingertip_z,
 )
 
-__all__ = ["OracleDetector", "WorldMesh", "line_mesh_hits", "sample_surface"]
+__all__ = ["OracleDetector", "WorldMesh", "line_grid_hits", "sample_surface"]
 
 FloatArray = NDArray[np.float64]
-HALF_WINDOW = 0.0425  # rays start at ±max_opening/2 from the window centre
 
 
 @dataclass(frozen=True)
@@ -111,48 +110,65 @@ def world_mesh(mesh: Mesh, pose: FloatArray, spacing: float, rng: np.random.Gene
     return WorldMesh(v, f, n, pts, n[face], com)
 
 
-def line_mesh_hits(m: WorldMesh, R: FloatArray, origin: FloatArray, lines: FloatArray,
-                   ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.intp]]:
-    """Intersections of lines parallel to each frame's ``y`` with the mesh.
+def line_grid_hits(m: WorldMesh, R: FloatArray, origin: FloatArray, x0: FloatArray,
+                   levels: FloatArray, offsets: FloatArray,
+                   max_hits: int = 8) -> tuple[FloatArray, FloatArray]:
+    """Hits of the mesh along lines ∥ y' on a grid ``x' = x0 + levels[k]``, ``z' = offsets[o]``.
 
-    ``R`` (G, 3, 3) frames, ``origin`` (3,), ``lines`` (G, L, 2) line positions ``(x', z')``
-    in frame coordinates ``p' = Rᵀ (p − origin)``. In the plane ⊥ y a line is a point ``p``
-    and a face a 2-D triangle ``(a, b, c)``; it is hit when the edge functions
-    ``w_a = (c − b) × (p − b)``, ``w_b = (a − c) × (p − c)``, ``w_c = (b − a) × (p − a)``
-    share a sign (edges count as inside), at
-    ``y' = (w_a y_a + w_b y_b + w_c y_c) / (w_a + w_b + w_c)``.
-    Only faces whose z' range meets the lines' z' range are tested (K ≪ F per frame).
-    Returns ``y'`` (G, L, K) (NaN where missed), the hit mask and the face ids (G, K).
+    Frame coordinates are ``p' = Rᵀ (p − origin)`` for each of the G frames ``R``; ``levels``
+    is evenly spaced. In the plane ⊥ y' a line is a point ``p`` and a face a 2-D triangle
+    ``(a, b, c)``: the line hits it when the edge functions ``w_a = (c − b) × (p − b)``,
+    ``w_b = (a − c) × (p − c)``, ``w_c = (b − a) × (p − a)`` share a sign (edges count), at
+    ``y' = (w_a y_a + w_b y_b + w_c y_c) / (w_a + w_b + w_c)``. Only (line, face) pairs
+    whose face bounding box contains the line point are tested.
+
+    Returns, per line ``l = k·n_offsets + o``, the first ``max_hits`` hits sorted by y':
+    ``y'`` and ``n·y'`` of the hit face (outward normal), both (G, L, max_hits), NaN-padded.
     """
-    loc = np.matmul(m.vertices - origin, R)                        # (G, V, 3)
-    fz = loc[:, :, 2][:, m.faces]                                   # (G, F, 3)
-    zlo, zhi = lines[..., 1].min(1)[:, None], lines[..., 1].max(1)[:, None]
-    near = (fz.min(-1) <= zhi + 1e-9) & (fz.max(-1) >= zlo - 1e-9)  # (G, F)
-    k = max(int(near.sum(1).max()), 1)
-    fid = np.argsort(~near, axis=1, kind="stable")[:, :k]           # crossing faces first
-    live = np.take_along_axis(near, fid, 1)                         # (G, K)
-    tri = loc[np.arange(len(R))[:, None, None], m.faces[fid]]      # (G, K, 3 verts, 3)
-    ax, az = tri[:, None, :, :, 0], tri[:, None, :, :, 2]           # (G, 1, K, 3)
-    px, pz = lines[..., 0][..., None], lines[..., 1][..., None]     # (G, L, 1)
+    G, nL, nO = len(R), len(levels), len(offsets)
+    tri = np.matmul(m.vertices - origin, R)[:, m.faces]            # (G, F, 3 verts, 3)
+    fx, fz = tri[..., 0], tri[..., 2]
+    ny_face = np.einsum("fi,gi->gf", m.normals, R[:, :, 1])        # (G, F)
+    step = float(levels[1] - levels[0]) if nL > 1 else 1.0
+    rel_lo = (fx.min(-1) - x0[:, None] - levels[0]) / step
+    rel_hi = (fx.max(-1) - x0[:, None] - levels[0]) / step
+    k_lo = np.clip(np.ceil(rel_lo - 1e-9), 0, nL).astype(np.int64)
+    k_hi = np.clip(np.floor(rel_hi + 1e-9), -1, nL - 1).astype(np.int64)
+    gs, fs, ks, os_ = [], [], [], []
+    for o, off in enumerate(offsets):
+        g, f = np.nonzero((fz.min(-1) <= off + 1e-9) & (fz.max(-1) >= off - 1e-9) & (k_hi >= k_lo))
+        cnt = k_hi[g, f] - k_lo[g, f] + 1
+        start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+        gs.append(np.repeat(g, cnt))
+        fs.append(np.repeat(f, cnt))
+        ks.append(np.repeat(k_lo[g, f], cnt) + np.arange(int(cnt.sum())) - start)
+        os_.append(np.full(int(cnt.sum()), o))
+    g, f, k, o = (np.concatenate(v) for v in (gs, fs, ks, os_))
+    T = tri[g, f]                                                   # (P, 3, 3)
+    px, pz = x0[g] + levels[k], offsets[o]
+    ax, az, ay = T[..., 0], T[..., 2], T[..., 1]
 
-    def edge(i: int, j: int) -> FloatArray:  # (q_j − q_i) × (p − q_i), (G, L, K)
-        return ((ax[..., j] - ax[..., i]) * (pz - az[..., i])
-                - (az[..., j] - az[..., i]) * (px - ax[..., i]))
+    def edge(i: int, j: int) -> FloatArray:  # (q_j − q_i) × (p − q_i)
+        return (ax[:, j] - ax[:, i]) * (pz - az[:, i]) - (az[:, j] - az[:, i]) * (px - ax[:, i])
 
     wa, wb, wc = edge(1, 2), edge(2, 0), edge(0, 1)
     tot = wa + wb + wc
     eps = 1e-12
     hit = (((wa >= -eps) & (wb >= -eps) & (wc >= -eps)) | ((wa <= eps) & (wb <= eps) & (wc <= eps)))
-    hit &= (np.abs(tot) > 1e-10) & live[:, None]   # drop faces seen edge-on and padding
-    ay = tri[:, None, :, :, 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        y = (wa * ay[..., 0] + wb * ay[..., 1] + wc * ay[..., 2]) / tot
-    return np.where(hit, y, np.nan), hit, fid
-
-
-def _pick(arr: FloatArray, idx: NDArray[np.intp]) -> FloatArray:
-    """``arr[..., idx[...]]`` along the last axis (``arr`` broadcast to ``idx``'s shape + (K,))."""
-    return np.take_along_axis(arr, idx[..., None], -1)[..., 0]
+    hit &= np.abs(tot) > 1e-10                     # faces seen edge-on (parallel to the line)
+    y = (wa * ay[:, 0] + wb * ay[:, 1] + wc * ay[:, 2])[hit] / tot[hit]
+    line = (g * (nL * nO) + k * nO + o)[hit]
+    nyh = ny_face[g, f][hit]
+    order = np.lexsort((y, line))
+    line, y, nyh = line[order], y[order], nyh[order]
+    first = np.r_[0, np.flatnonzero(np.diff(line)) + 1]
+    rank = np.arange(len(line)) - np.repeat(first, np.diff(np.r_[first, len(line)]))
+    keep = rank < max_hits
+    ys = np.full((G * nL * nO, max_hits), np.nan)
+    ns = np.full((G * nL * nO, max_hits), np.nan)
+    ys[line[keep], rank[keep]] = y[keep]
+    ns[line[keep], rank[keep]] = nyh[keep]
+    return ys.reshape(G, nL * nO, max_hits), ns.reshape(G, nL * nO, max_hits)
 
 
 @register("oracle")
@@ -161,155 +177,265 @@ class OracleDetector(Detector):
 
     needs_privileged = True
 
-    def __init__(self, mu: float = 0.5, n_angles: int = 12,
+    def __init__(self, mu: float = 0.5, fallback_mu: float = 0.9, n_angles: int = 12,
                  tilts_deg: tuple[float, ...] = (15.0, 30.0), n_azimuths: int = 4,
-                 pad_depths: tuple[float, ...] = (0.015, 0.0225, 0.03),
+                 level_step: float = 0.0075, line_offsets: tuple[float, ...] = (-0.008, 0.0, 0.008),
                  sample_spacing: float = 0.0035, max_per_object: int = 50,
                  geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
         self.mu = mu
+        self.fallback_mu = fallback_mu
         self.rotations = grasp_rotations(approach_directions(tilts_deg, n_azimuths), n_angles)
-        self.pad_depths = tuple(pad_depths)
+        self.level_step = level_step
+        self.line_offsets = np.asarray(line_offsets, dtype=np.float64)
         self.spacing = sample_spacing
         self.max_per_object = max_per_object
         self.geometry = geometry
         self.width_margin = 0.002
         self.max_contact_width = 0.080
         self.min_contact_width = 0.005
+        self.pad_depth_range = (0.005, 0.030)   # pad centre below the first surface
         self.fingertip_clearance = 0.008
+        self.touch_depth = 0.0015      # pad rubber compliance: contact patch depth
+        self.max_checked = 1024        # candidates checked per object and μ (4 chunks)
 
     def detect(self, obs: Observation) -> GraspSet:
         priv = obs.privileged
         if priv is None:
             raise ValueError("the oracle needs privileged ground truth (needs_privileged=True)")
-        meshes = [world_mesh(priv.object_meshes[i], np.asarray(priv.object_poses[i]), self.spacing,
-                             np.random.default_rng(1000 + i)) for i in range(len(priv.object_ids))]
+        n = len(priv.object_ids)
+        meshes = [world_mesh(priv.object_meshes[i], np.asarray(priv.object_poses[i]),
+                             self.spacing, np.random.default_rng(1000 + i)) for i in range(n)]
         if not meshes:
             return GraspSet.empty()
         scene = np.concatenate([m.samples for m in meshes])
         owner = np.concatenate([np.full(len(m.samples), i) for i, m in enumerate(meshes)])
         pile = _pile_scores(meshes, scene, owner, priv.table_height)
-        # inf / NaN mark frames without a footprint or a hit; they are masked out, not errors.
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cands = [self._candidates(m, priv.table_height) for m in meshes]
-        obj = np.concatenate([np.full(len(c["width"]), i) for i, c in enumerate(cands)])
-        if obj.size == 0:
-            return GraspSet.empty()
-        C = {k: np.concatenate([c[k] for c in cands]) for k in cands[0]}
-        poses = np.tile(np.eye(4), (len(obj), 1, 1))
-        poses[:, :3, :3], poses[:, :3, 3] = C["R"], C["t"]
         tree = cKDTree(scene)
-        free = collision_free(scene, poses, C["width"], C["depth"], priv.table_height,
-                              geometry=self.geometry, tree=tree)
-        keep = np.flatnonzero(free)
-        if keep.size == 0:
+        parts = []
+        for i, m in enumerate(meshes):
+            got = self._object_grasps(m, scene, tree, priv.table_height)
+            got["score"] = got["score"] * pile[i]
+            got["id"] = np.full(len(got["width"]), int(priv.object_ids[i]))
+            parts.append(got)
+        C = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        if len(C["width"]) == 0:
             return GraspSet.empty()
-        fat = replace(self.geometry, finger_thickness=self.geometry.finger_thickness + 0.01,
-                      finger_width=self.geometry.finger_width + 0.02,
-                      palm_thickness=self.geometry.palm_thickness + 0.02)
-        roomy = collision_free(scene, poses[keep], C["width"][keep], C["depth"][keep],
-                               priv.table_height + 0.005, geometry=fat, tree=tree)
-        score = C["quality"][keep] * pile[obj[keep]] * np.where(roomy, 1.0, 0.85)
-        sel = _top_per_object(obj[keep], score, self.max_per_object)
-        k = keep[sel]
-        ids = np.asarray(priv.object_ids)[obj[k]]
-        return to_camera_graspset(obs.world_T_cam, C["R"][k], C["t"][k], score[sel],
-                                  C["width"][k], C["depth"][k], ids, self.geometry.pad_width)
+        order = np.argsort(-C["score"], kind="stable")
+        C = {k: v[order] for k, v in C.items()}
+        return to_camera_graspset(obs.world_T_cam, C["R"], C["t"], C["score"], C["width"],
+                                  C["depth"], C["id"], self.geometry.pad_width)
 
     # ------------------------------------------------------------------ per object
+    def _object_grasps(self, m: WorldMesh, scene: FloatArray, tree: cKDTree, table_z: float,
+                       ) -> dict[str, FloatArray]:
+        """Best collision-free grasps on one object, at μ, else at the fallback μ (score ×½)."""
+        with np.errstate(invalid="ignore", divide="ignore"):  # inf/NaN mark misses (masked)
+            c = self._candidates(m, table_z)
+        got = self._check(m, c, scene, tree, table_z, self.mu)
+        if len(got["width"]) == 0:
+            got = self._check(m, c, scene, tree, table_z, self.fallback_mu)
+            got["score"] = got["score"] * 0.5
+        return got
+
+    def _check(self, m: WorldMesh, c: dict[str, FloatArray], scene: FloatArray, tree: cKDTree,
+               table_z: float, mu: float) -> dict[str, FloatArray]:
+        """Touch antipodality and collisions, most promising candidates first, 256 at a time.
+
+        Stops once ``max_per_object`` grasps passed (or ``max_checked`` were tried) and
+        returns the best ``max_per_object`` of those.
+        """
+        g = self.geometry
+        fat = replace(g, finger_thickness=g.finger_thickness + 0.01,
+                      finger_width=g.finger_width + 0.02, palm_thickness=g.palm_thickness + 0.02)
+        out: dict[str, list[FloatArray]] = {k: [] for k in ("R", "t", "width", "depth", "score")}
+        total, n = 0, min(len(c["width"]), self.max_checked)
+        for s in range(0, n, 256):
+            k = np.arange(s, min(s + 256, n))
+            ok, ymid, width, cos_min = self._touch(m, c, k, c["ymid"][k], c["width"][k], mu)
+            k, ymid, width, cos_min = k[ok], ymid[ok], width[ok], cos_min[ok]
+            ok, _, width2, cos2 = self._touch(m, c, k, ymid, width, mu)   # again, centred
+            ok &= np.abs(width2 - width) < 0.001
+            k, ymid, width, cos_min = k[ok], ymid[ok], width[ok], np.minimum(cos_min, cos2)[ok]
+            R, dpc = c["R"][k], c["depth_pc"][k]
+            tcp = c["origin"] + np.einsum("nij,nj->ni", R, np.stack(
+                [c["x"][k], ymid, c["z"][k]], 1))
+            ok = lowest_fingertip_z(R, tcp, width, g) >= table_z + self.fingertip_clearance
+            poses = np.tile(np.eye(4), (len(k), 1, 1))
+            poses[:, :3, :3], poses[:, :3, 3] = R, tcp - R[:, :, 0] * dpc[:, None]
+            depth = dpc + g.pad_length / 2
+            ok[ok] = collision_free(scene, poses[ok], width[ok], depth[ok], table_z, geometry=g,
+                                    tree=tree)
+            if not ok.any():
+                continue
+            poses, R, dpc, tcp, width, depth, cos_min = (
+                v[ok] for v in (poses, R, dpc, tcp, width, depth, cos_min))
+            roomy = collision_free(scene, poses, width, depth, table_z + 0.005, geometry=fat,
+                                   tree=tree)
+            score = (_grasp_quality(R, tcp, width, dpc, cos_min, np.cos(np.arctan(mu)), m.com)
+                     * np.where(roomy, 1.0, 0.85))
+            for key, v in (("R", R), ("t", poses[:, :3, 3]), ("width", width), ("depth", depth),
+                           ("score", score)):
+                out[key].append(v)
+            total += len(width)
+            if total >= self.max_per_object:
+                break
+        if total == 0:
+            return {"R": np.zeros((0, 3, 3)), "t": np.zeros((0, 3)), "width": np.zeros(0),
+                    "depth": np.zeros(0), "score": np.zeros(0)}
+        res = {k: np.concatenate(v) for k, v in out.items()}
+        best = np.argsort(-res["score"], kind="stable")[: self.max_per_object]
+        return {k: v[best] for k, v in res.items()}
+
     def _candidates(self, m: WorldMesh, table_z: float) -> dict[str, FloatArray]:
-        """Antipodal, in-stroke, table-safe candidates on one object (before collisions)."""
+        """Line-contact candidates on one object (step 2), most promising first.
+
+        Returns per candidate its frame ``R`` and frame index ``g``, line ``(x, z)`` and
+        line id, the segment's centre ``ymid`` and width (frame coordinates about
+        ``origin``), and the pad-centre depth below the segment's first surface; plus the
+        object's samples in every frame, ``S`` (G, S, 3) float32.
+        """
         g = self.geometry
         R = self.rotations                                            # (G, 3, 3)
         origin = 0.5 * (m.vertices.min(0) + m.vertices.max(0))
-        S = np.matmul(m.samples - origin, R)                           # samples, frame coords
-        strip = np.abs(S[..., 2]) <= g.finger_width / 2               # finger footprint in z
-        ylo = np.where(strip, S[..., 1], np.inf).min(1)
-        yhi = np.where(strip, S[..., 1], -np.inf).max(1)
-        ext = yhi - ylo
-        # Window centres along y: the middle of the extent, or near both ends when wide.
-        wide = ext > self.max_contact_width
-        yc = np.stack([np.where(wide, yhi - 0.035, 0.5 * (ylo + yhi)),
-                       np.where(wide, ylo + 0.035, np.nan)], 1)       # (G, 2)
-        foot = strip[:, None] & (np.abs(S[:, None, :, 1] - yc[..., None]) <= HALF_WINDOW)
-        xtop = np.where(foot, S[:, None, :, 0], np.inf).min(-1)       # (G, 2) first surface
-        # Pad-centre levels below the first surface, plus the deepest table-safe level.
-        a_z = R[:, 2, 0][:, None]                                     # approach · world z (< 0)
-        z_top = origin[2] + xtop * a_z + np.nan_to_num(yc) * R[:, 2, 1][:, None]
-        d_lim = (z_top - table_z - self.fingertip_clearance) / -a_z - g.pad_length / 2
-        levels = np.array(self.pad_depths)
-        d = np.concatenate([np.broadcast_to(levels, xtop.shape + levels.shape),
-                            np.minimum(d_lim, levels.max())[..., None]], -1)   # (G, 2, D+1)
-        ok = np.isfinite(xtop)[..., None] & (d <= d_lim[..., None] + 1e-9) & (d >= 0.005)
-        ok[..., -1] &= d_lim < levels.max() - 1e-6                    # extra level: if shallower
-        xpc = xtop[..., None] + d                                     # pad-centre x' (G, 2, D+1)
-        nG, nW, nD = d.shape
-        ok_lines = ok.reshape(nG, -1)
-        lines = np.stack([np.where(ok_lines, xpc.reshape(nG, -1), 0.0),
-                          np.zeros((nG, nW * nD))], -1)                # (G, L, 2): (x', z')
-        yhit, hit, fid = line_mesh_hits(m, R, origin, lines)          # (G, L, K)
-        ycw = np.repeat(np.nan_to_num(yc), nD, axis=1)[..., None]     # (G, L, 1)
-        ny = np.einsum("gki,gi->gk", m.normals[fid], R[:, :, 1])[:, None]   # n·y (G, 1, K)
-        ny = np.broadcast_to(ny, yhit.shape)
-        up_ok = hit & (yhit <= ycw + HALF_WINDOW)
-        lo_ok = hit & (yhit >= ycw - HALF_WINDOW)
-        fp = np.where(up_ok, yhit, -np.inf).argmax(-1)                # first hit from +y
-        fm = np.where(lo_ok, yhit, np.inf).argmin(-1)                 # first hit from −y
-        yp, ym = _pick(yhit, fp), _pick(yhit, fm)
-        cos_p, cos_m = _pick(ny, fp), -_pick(ny, fm)
-        valid = ok_lines & up_ok.any(-1) & lo_ok.any(-1)
-        cmu = np.cos(np.arctan(self.mu))
-        wc = yp - ym
-        valid &= (cos_p >= cmu) & (cos_m >= cmu)  # also rejects back faces (finger inside)
-        valid &= (wc >= self.min_contact_width) & (wc <= self.max_contact_width)
-        gi, li = np.nonzero(valid)
+        S = np.matmul(m.samples - origin, R)                          # (G, S, 3) frame coords
+        offs = self.line_offsets
+        reach = np.abs(offs).max() + g.finger_width / 2
+        x0 = np.where(np.abs(S[..., 2]) <= reach, S[..., 0], np.inf).min(1)  # (G,) object top
+        x0 = np.where(np.isfinite(x0), x0, 0.0)
+        lo, hi = self.pad_depth_range
+        levels = np.arange(lo, lo + 0.075 + 1e-9, self.level_step)     # below the top
+        ys, ns = line_grid_hits(m, R, origin, x0, levels, offs)       # (G, L, H)
+        H = ys.shape[-1]
+        iu, ju = np.triu_indices(H, 1)
+        yi, yj = ys[..., iu], ys[..., ju]                             # (G, L, P)
+        cos_line = np.minimum(-ns[..., iu], ns[..., ju])
+        wc = yj - yi
+        valid = ((cos_line > 0) & (wc >= self.min_contact_width)
+                 & (wc <= self.max_contact_width))                    # NaN compares False
+        gi, li, pi = np.nonzero(valid)
+        yi, yj, wc, cos_line = (v[gi, li, pi] for v in (yi, yj, wc, cos_line))
+        x_line = x0[gi] + levels[li // len(offs)]
+        oi = li % len(offs)
+        # First surface of the segment's footprint, from a height profile per (frame, offset).
+        prof, edges = _height_profiles(S, offs, g.finger_width / 2)   # (G, nO, B)
+        nb = prof.shape[-1]
+        b0 = np.clip(np.searchsorted(edges, yi - 0.01) - 1, 0, nb - 1)
+        b1 = np.clip(np.searchsorted(edges, yj + 0.01) - 1, 0, nb - 1)
+        inside = (np.arange(nb) >= b0[:, None]) & (np.arange(nb) <= b1[:, None])
+        d = x_line - np.where(inside, prof[gi, oi], np.inf).min(1)
+        ok = (d >= lo - 1e-9) & (d <= hi + 1e-9)
         Rg = R[gi]
-        ymid = 0.5 * (yp + ym)[gi, li]
-        x_pc = xpc.reshape(nG, -1)[gi, li]
-        depth_pc = d.reshape(nG, -1)[gi, li]
-        tcp = origin + Rg[:, :, 0] * x_pc[:, None] + Rg[:, :, 1] * ymid[:, None]
-        width = wc[gi, li] + self.width_margin
-        keep = self._centred(m, Rg, tcp, wc[gi, li]) & (
-            lowest_fingertip_z(Rg, tcp, width, g) >= table_z + self.fingertip_clearance)
-        gi, li, Rg, tcp = gi[keep], li[keep], Rg[keep], tcp[keep]
-        width, depth_pc = width[keep], depth_pc[keep]
-        cos_min = np.minimum(cos_p, cos_m)[gi, li]
-        quality = _grasp_quality(Rg, tcp, width, depth_pc, cos_min, cmu, m.com)
-        return {"R": Rg, "t": tcp - Rg[:, :, 0] * depth_pc[:, None], "width": width,
-                "depth": depth_pc + g.pad_length / 2, "quality": quality}
+        ymid = 0.5 * (yi + yj)
+        tcp = origin + np.einsum("nij,nj->ni", Rg, np.stack([x_line, ymid, offs[oi]], 1))
+        ok &= lowest_fingertip_z(Rg, tcp, wc, g) >= table_z + self.fingertip_clearance
+        # Lines through a shared edge or vertex report the same pair twice.
+        key = np.column_stack([gi, li, np.rint(yi * 1e4), np.rint(yj * 1e4)])[ok]
+        keep = np.flatnonzero(ok)[np.unique(key, axis=0, return_index=True)[1]]
+        # Check order: the final score's factors with the line contacts' antipodality.
+        pre = _grasp_quality(Rg[keep], tcp[keep], wc[keep], d[keep], cos_line[keep], 0.0, m.com)
+        keep = keep[np.argsort(-pre, kind="stable")]
+        return {"R": Rg[keep], "g": gi[keep], "line": gi[keep] * ys.shape[1] + li[keep],
+                "x": x_line[keep], "z": offs[oi[keep]], "ymid": ymid[keep],
+                "width": wc[keep] + self.width_margin, "depth_pc": d[keep], "origin": origin,
+                "S": S.astype(np.float32)}
 
-    def _centred(self, m: WorldMesh, R: FloatArray, tcp: FloatArray,
-                 wc: FloatArray) -> NDArray[np.bool_]:
-        """False where the surface inside the pad prism sticks out past the line contacts.
+    def _touch(self, m: WorldMesh, c: dict[str, FloatArray], k: NDArray[np.intp],
+               ymid: FloatArray, width: FloatArray,
+               mu: float) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
+        """Touch contacts of candidates ``k`` centred at ``ymid`` (step 3).
 
-        The prism is the pads' closing sweep: ``|x'| ≤ pad_length/2``, ``|z'| ≤ pad_width/2``
-        around the pad centre, inside the pre-shaped opening. A sample beyond a contact by
-        more than 2 mm + the sample spacing would be touched first, off the centre line.
+        The prism of a candidate is its line's band of samples (``|x' − x| ≤ pad_length/2``,
+        ``|z' − z| ≤ pad_width/2``) within the pre-shaped opening about ``ymid``; the +
+        finger touches the sample of largest ``y'`` (P), the − finger that of smallest (Q).
+        The force line joins the contact patches (samples within ``touch_depth`` of P, Q) at
+        their least (x', z') offset ``d``; cosines ``d̂·c_P`` and ``−d̂·c_Q`` with the
+        contact normals ``c``. Returns (ok, centre between P and Q, width ``P_y − Q_y`` +
+        margin, min cosine).
         """
         g = self.geometry
-        out = np.ones(len(tcp), dtype=bool)
-        tol = 0.002 + self.spacing
-        for s in range(0, len(tcp), 256):  # chunks bound memory to (256, S, 3)
-            sl = slice(s, s + 256)
-            loc = np.matmul(m.samples[None] - tcp[sl, None], R[sl])     # (n, S, 3) frame coords
-            open_half = g.opening(wc[sl] + self.width_margin)[:, None] / 2
-            prism = ((np.abs(loc[..., 0]) <= g.pad_length / 2)
-                     & (np.abs(loc[..., 2]) <= g.pad_width / 2)
-                     & (np.abs(loc[..., 1]) <= open_half))
-            reach = np.where(prism, np.abs(loc[..., 1]), 0.0).max(1)
-            out[sl] = reach <= wc[sl] / 2 + tol
-        return out
+        if len(k) == 0:
+            return np.zeros(0, bool), ymid, width, np.zeros(0)
+        S, gk = c["S"], c["g"][k]
+        lines, inv = np.unique(c["line"][k], return_inverse=True)
+        first = np.searchsorted(c["line"][k][np.argsort(inv, kind="stable")], lines)
+        rep = np.argsort(inv, kind="stable")[first]                  # one candidate per line
+        Sx, Sz = S[gk[rep], :, 0], S[gk[rep], :, 2]                   # (U, S)
+        band = ((np.abs(Sx - c["x"][k][rep, None]) <= g.pad_length / 2)
+                & (np.abs(Sz - c["z"][k][rep, None]) <= g.pad_width / 2))
+        rows, cols = np.nonzero(band)
+        cnt = np.bincount(rows, minlength=len(lines))
+        kb = max(int(cnt.max()), 1)
+        rank = np.arange(len(rows)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        idx = np.zeros((len(lines), kb), dtype=np.intp)
+        real = np.zeros((len(lines), kb), dtype=bool)
+        idx[rows, rank], real[rows, rank] = cols, True
+        near, real = idx[inv], real[inv]                              # (n, Kb)
+        centre = np.stack([c["x"][k], ymid, c["z"][k]], 1).astype(np.float32)
+        loc = (S[gk[:, None], near] - centre[:, None]).astype(np.float64)   # (n, Kb, 3)
+        x, y, z = loc[..., 0], loc[..., 1], loc[..., 2]
+        prism = real & (np.abs(y) <= g.opening(width)[:, None] / 2)
+        rows = np.arange(len(k))
+        pk = np.where(prism, y, -np.inf).argmax(1)
+        qk = np.where(prism, y, np.inf).argmin(1)
+        P, Q = loc[rows, pk], loc[rows, qk]
+        R = c["R"][k]
+        tol = 0.003
+
+        def normal(X: FloatArray, col: NDArray[np.intp], sign: float) -> FloatArray:
+            rim = ((np.abs(X[:, 0]) > g.pad_length / 2 - tol)
+                   | (np.abs(X[:, 2]) > g.pad_width / 2 - tol))
+            surface = np.einsum("ni,nij->nj", m.sample_normals[near[rows, col]], R)
+            return np.where(rim[:, None], surface, np.array([0.0, sign, 0.0]))
+
+        def box(patch: NDArray[np.bool_], v: FloatArray) -> tuple[FloatArray, FloatArray]:
+            return np.where(patch, v, np.inf).min(1), np.where(patch, v, -np.inf).max(1)
+
+        def gap(a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray]) -> FloatArray:
+            """Signed least offset from interval b to interval a (0 when they overlap)."""
+            return np.where(a[0] > b[1], a[0] - b[1], np.where(a[1] < b[0], a[1] - b[0], 0.0))
+
+        patch_p = prism & (y >= P[:, 1:2] - self.touch_depth)
+        patch_q = prism & (y <= Q[:, 1:2] + self.touch_depth)
+        dvec = np.stack([gap(box(patch_p, x), box(patch_q, x)), P[:, 1] - Q[:, 1],
+                         gap(box(patch_p, z), box(patch_q, z))], 1)
+        dhat = dvec / np.maximum(np.linalg.norm(dvec, axis=1), 1e-12)[:, None]
+        cos_min = np.minimum(np.einsum("ni,ni->n", dhat, normal(P, pk, 1.0)),
+                             -np.einsum("ni,ni->n", dhat, normal(Q, qk, -1.0)))
+        wc = P[:, 1] - Q[:, 1]
+        ok = (prism.any(1) & (cos_min >= np.cos(np.arctan(mu)))
+              & (wc >= self.min_contact_width) & (wc <= self.max_contact_width))
+        return ok, ymid + 0.5 * (P[:, 1] + Q[:, 1]), wc + self.width_margin, cos_min
+
+
+def _height_profiles(S: FloatArray, offsets: FloatArray, half_width: float,
+                     bin_size: float = 0.002) -> tuple[FloatArray, FloatArray]:
+    """First-surface profile ``min x'`` per y' bin of the samples within ``half_width`` of
+    each z' offset: ``(G, n_offsets, B)`` (``inf`` where empty) and the bin edges ``(B+1,)``."""
+    ymax = float(np.abs(S[..., 1]).max()) + 0.02
+    edges = np.arange(-ymax, ymax + bin_size, bin_size)
+    nb = len(edges) - 1
+    b = np.clip(np.floor((S[..., 1] + ymax) / bin_size).astype(np.int64), 0, nb - 1)  # (G, S)
+    G = S.shape[0]
+    out = np.full((G, len(offsets), nb), np.inf)
+    gidx = np.broadcast_to(np.arange(G)[:, None], b.shape)
+    for k, off in enumerate(offsets):
+        sel = np.abs(S[..., 2] - off) <= half_width
+        flat = np.full(G * nb, np.inf)
+        np.minimum.at(flat, gidx[sel] * nb + b[sel], S[..., 0][sel])
+        out[:, k] = flat.reshape(G, nb)
+    return out, edges
 
 
 def _grasp_quality(R: FloatArray, tcp: FloatArray, width: FloatArray, depth_pc: FloatArray,
                    cos_min: FloatArray, cmu: float, com: FloatArray) -> FloatArray:
-    """Per-grasp score factors in (0, 1], multiplied.
+    """Per-grasp score factors in (0, 1], multiplied (``depth_pc``: pad centre below the top).
 
     - antipodality ``0.5 + 0.5 (cos_min − cos(atan μ)) / (1 − cos(atan μ))``;
     - verticality ``cos(tilt)`` (top-down grasps are the easiest to execute);
     - torque arm: the gravity torque about the contact axis is ``m g · r``, ``r`` the
       horizontal part of the COM offset ⊥ the closing axis; factor ``1 / (1 + (r / 3 cm)²)``;
     - opening margin ``1 − 0.15 · clip((w − 6 cm) / 2 cm, 0, 1)``;
-    - pad overlap ``0.9 + 0.1 · clip((d − 1.5 cm) / 1.5 cm, 0, 1)`` (deeper holds more).
+    - pad overlap ``0.75 + 0.25 · clip((d − 0.5 cm) / 2.5 cm, 0, 1)`` (deeper holds more).
     """
     anti = 0.5 + 0.5 * (cos_min - cmu) / (1 - cmu)
     vert = np.clip(-R[:, 2, 0], 1e-3, 1.0)
@@ -319,7 +445,7 @@ def _grasp_quality(R: FloatArray, tcp: FloatArray, width: FloatArray, depth_pc: 
     arm = np.linalg.norm(v[:, :2], axis=1)
     torque = 1.0 / (1.0 + (arm / 0.03) ** 2)
     margin = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
-    overlap = 0.9 + 0.1 * np.clip((depth_pc - 0.015) / 0.015, 0, 1)
+    overlap = 0.75 + 0.25 * np.clip((depth_pc - 0.005) / 0.025, 0, 1)
     return anti * vert * torque * margin * overlap
 
 
@@ -345,14 +471,3 @@ def _pile_scores(meshes: list[WorldMesh], scene: FloatArray, owner: NDArray[np.i
         on_others = m.vertices[:, 2].min() >= table_z + 0.01
         out[i] = (1.0 if on_others else 0.9) * (1 - 0.5 * min(1.0, 5 * covered))
     return out
-
-
-def _top_per_object(obj: NDArray[np.intp], score: FloatArray, k: int) -> NDArray[np.intp]:
-    """Indices of the ``k`` best-scoring grasps of each object, best first overall."""
-    order = np.lexsort((-score, obj))
-    rank = np.empty_like(order)
-    starts = np.r_[0, np.flatnonzero(np.diff(obj[order])) + 1]
-    counts = np.diff(np.r_[starts, len(order)])
-    rank[order] = np.arange(len(order)) - np.repeat(starts, counts)
-    sel = np.flatnonzero(rank < k)
-    return sel[np.argsort(-score[sel], kind="stable")]
