@@ -1,0 +1,77 @@
+"""Runner: scene-affine scheduling, determinism across workers and backends, videos.
+
+The tables (less the ``_s`` timing columns) of the tiny suite's 2 scenes × 2 trials must be
+identical for ``--workers 1`` (one process plays all four episodes, reusing each scene's
+runtime), ``--workers 2`` (episodes split over processes) and the Ray backend.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import cv2
+import pandas as pd
+import pytest
+from runner_helpers import assert_same_tables, reference_run, run, tables, tiny_config, write_suite
+
+from simbench.runner import Scheduler, ray_available
+
+
+def test_scheduler_keeps_workers_on_their_scene():
+    keys = [("general", s, t) for s in (1, 2) for t in range(3)]
+    sched = Scheduler(keys)
+    busy: Counter = Counter()
+    a = sched.take(None, busy)
+    busy[a[:2]] += 1
+    b = sched.take(None, busy)  # the idle scene, not a second worker on scene 1
+    assert a == ("general", 1, 0) and b == ("general", 2, 0)
+    assert sched.take(("general", 1), busy) == ("general", 1, 1)
+    sched.put_back(("general", 1, 0))  # a retry goes first in its scene
+    assert sched.take(("general", 1), busy) == ("general", 1, 0)
+    assert sched.take(("general", 1), busy) == ("general", 1, 2)
+    busy = Counter({("general", 2): 1})
+    assert sched.take(("general", 1), busy) == ("general", 2, 1)  # scene 1 done: help on scene 2
+    assert len(sched) == 1
+
+
+def test_workers_1_and_2_give_identical_tables(tmp_path):
+    ref = reference_run()
+    result = run(tiny_config(write_suite(tmp_path)), tmp_path / "w2", workers=2)
+    assert result.finished == 4 and not result.failures
+    assert len(result.stats.pids) == 2  # both workers played episodes
+    assert result.stats.scene_builds == 2  # each worker built its one scene once
+    assert_same_tables(ref, tmp_path / "w2")
+    att, eps = tables(ref)
+    assert list(eps[["scene", "trial"]].itertuples(index=False, name=None)) == [(1, 0), (1, 1), (2, 0), (2, 1)]
+    assert att.groupby(["scene", "trial"])["attempt"].apply(list).map(lambda a: a == sorted(a)).all()
+
+
+def test_one_worker_builds_each_scene_once(tmp_path):
+    result = run(tiny_config(write_suite(tmp_path), scenes=2, trials=1), tmp_path / "w1", workers=1)
+    assert result.stats.scene_builds == 2 and len(result.stats.pids) == 1
+
+
+@pytest.mark.skipif(not ray_available(), reason="ray not installed (pip install 'simbench[ray]')")
+def test_ray_backend_gives_the_local_pools_tables(tmp_path):
+    result = run(tiny_config(write_suite(tmp_path)), tmp_path / "ray", workers=2, backend="ray")
+    assert result.finished == 4 and not result.failures
+    assert result.stats.startup_s > 0
+    assert_same_tables(reference_run(), tmp_path / "ray")
+
+
+def test_video_writes_one_mp4_per_episode_without_changing_results(tmp_path):
+    cfg = tiny_config(write_suite(tmp_path), scenes=1, trials=1)
+    out = tmp_path / "video"
+    run(cfg, out, workers=1, video=True)
+    videos = sorted((out / "videos").glob("*.mp4"))
+    assert [v.name for v in videos] == ["general-scene01-trial00.mp4"]
+    cap = cv2.VideoCapture(str(videos[0]))
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, frame = cap.read()
+    cap.release()
+    assert ok and frames > 10 and frame.shape == (240, 640, 3)  # wrist | outside, 320×240 each
+    ref_att, ref_eps = tables(reference_run())
+    att, eps = tables(out)
+    first = (ref_att.scene == 1) & (ref_att.trial == 0)
+    pd.testing.assert_frame_equal(att, ref_att[first].reset_index(drop=True))
+    pd.testing.assert_frame_equal(eps, ref_eps.iloc[:1].reset_index(drop=True))
