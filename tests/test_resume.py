@@ -12,11 +12,25 @@ import time
 import warnings
 
 import pytest
-from runner_helpers import DETECTOR, EXAMPLES, assert_same_tables, reference_run, run, tiny_config, write_suite
+from runner_helpers import (
+    DETECTOR,
+    EXAMPLES,
+    assert_same_tables,
+    reference_run,
+    run,
+    tiny_config,
+    write_suite,
+)
 
 from simbench.cli import main
 from simbench.records import AttemptRecord, EpisodeRecord
-from simbench.results_store import STORE_NAME, ResultsStore, StoredEpisode, StoreError, TornRecordWarning
+from simbench.results_store import (
+    STORE_NAME,
+    ResultsStore,
+    StoredEpisode,
+    StoreError,
+    TornRecordWarning,
+)
 
 
 def _episode_lines(path):

@@ -12,7 +12,14 @@ from collections import Counter
 import cv2
 import pandas as pd
 import pytest
-from runner_helpers import assert_same_tables, reference_run, run, tables, tiny_config, write_suite
+from runner_helpers import (
+    assert_same_tables,
+    reference_run,
+    run,
+    tables,
+    tiny_config,
+    write_suite,
+)
 
 from simbench.runner import Scheduler, ray_available
 
