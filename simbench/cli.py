@@ -165,7 +165,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     for line in result.lines:
         print(line)
     if note:
-        print(note, file=sys.stderr)
+        print(note)
     if result.failed:
         print(f"simbench check: FAIL: {result.reason}", file=sys.stderr)
         return 1

@@ -117,7 +117,8 @@ def _arm_physics_fault(trial: int) -> None:
     PickPlaceExecutor._physics = physics
 
 
-def test_physics_divergence_is_a_sim_error_episode(tmp_path):
+def test_physics_divergence_is_a_sim_error_episode(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the workers' working directory
     cfg = tiny_config(write_suite(tmp_path, FOUR_ATTEMPTS), detector="test_faults:DivergingDetector", scenes=1,
                       trials=2)
     result = run(cfg, tmp_path / "run", workers=2)

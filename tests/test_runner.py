@@ -82,3 +82,30 @@ def test_video_writes_one_mp4_per_episode_without_changing_results(tmp_path):
     first = (ref_att.scene == 1) & (ref_att.trial == 0)
     pd.testing.assert_frame_equal(att, ref_att[first].reset_index(drop=True))
     pd.testing.assert_frame_equal(eps, ref_eps.iloc[:1].reset_index(drop=True))
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--detector", "oracle", "--suite", "{tmp}/bad.toml"], "malformed TOML"),
+    (["--detector", "no_such_detector"], "unknown detector"),
+    (["--detector", "oracle", "--workers", "0"], "positive integer"),
+    (["--detector", "oracle", "--trials", "-2"], "positive integer"),
+    (["--detector", "oracle", "--detect-timeout", "-1"], "non-negative"),
+    (["--detector", "oracle", "--out", "{tmp}/file.txt"], "is a file"),
+    (["--detector", "oracle", "--ray-address", "auto"], "--ray-address needs --backend ray"),
+    (["--resume"], "--resume needs --out"),
+    ([], "--detector is required"),
+])
+def test_bad_run_input_is_one_line_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, message):
+    from simbench.cli import main
+
+    (tmp_path / "bad.toml").write_text("[suite\nname = 'x'")
+    (tmp_path / "file.txt").write_text("x")
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    try:
+        rc = main(["run", *[a.format(tmp=tmp_path) for a in argv]])
+    except SystemExit as exc:  # argparse type errors
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
