@@ -9,7 +9,7 @@ finger boxes + palm box) but sized from ``assets/robot/panda_2f85.xml``:
 
 - two fingers   u ∈ [−finger_length, 0],  |y| ∈ [o/2, o/2 + finger_thickness],
                 |z| ≤ finger_width/2   (pad 8 mm + finger link 12 mm thick, 25 mm wide);
-- palm          u ∈ [−finger_length − palm_length, −finger_length], |y| ≤ palm_width/2,
+- palm          u ∈ [−palm_offset − palm_length, −palm_offset], |y| ≤ palm_width/2,
                 |z| ≤ palm_thickness/2 (the palm plate and the lower housing, boxed);
 - camera        u ∈ [−camera_back − camera_length, −camera_back], |y| ≤ camera_width/2,
                 z ∈ camera_z ± camera_thickness/2 (D435i beside the housing, at −z);
@@ -21,9 +21,13 @@ The approach is a straight line along +x (the executor comes from a pre-grasp po
 back on the approach axis), so the swept volume of a box over the last ``sweep`` metres is
 the same box extended by ``sweep`` toward −x (exact for a translation along a box axis).
 
-Point-in-box queries are exact: every box is cut into near-cubic pieces, a k-d tree of the
-scene points answers "how many points lie in each piece's bounding sphere" in C
-(``return_length``), and only the non-empty spheres are listed and tested in the grasp frame.
+Point-in-box queries are exact: every box is cut into near-cubic pieces about as thick as
+the box's thinnest side; a k-d tree of the scene points gives each piece's nearest point
+(in C). A piece with no point in its bounding sphere is empty; one with a point in its
+inscribed ball is a certain hit; only the rest have their points listed and tested in the
+grasp frame. Pieces sized like the 20 mm finger keep the target's own surface, 10 mm away
+at the pre-shaped opening, out of the fingers' spheres, so the common case costs one
+nearest-neighbour query per piece.
 """
 from __future__ import annotations
 
@@ -63,7 +67,8 @@ class GripperGeometry:
     pad_width: float = 0.022       # pad extent along z_g
     finger_thickness: float = 0.020  # pad face -> outer face of the finger link (8 + 12 mm)
     finger_width: float = 0.025    # finger link across z_g (pads are 22 mm)
-    finger_length: float = 0.065   # fingertip -> palm plate face
+    finger_length: float = 0.070   # fingertip -> end of the finger link
+    palm_offset: float = 0.065     # fingertip -> palm plate face
     palm_length: float = 0.072     # palm plate face -> 0.137 behind the fingertip (housing)
     palm_width: float = 0.100      # along y (palm plate)
     palm_thickness: float = 0.075  # along z (housing diameter; conservative for the plate)
@@ -104,7 +109,7 @@ def gripper_boxes(widths: ArrayLike, depths: ArrayLike,
     spans = [
         (tip_back, zero, fy_lo, fy_hi, np.full(n, -hz), np.full(n, hz)),
         (tip_back, zero, -fy_hi, -fy_lo, np.full(n, -hz), np.full(n, hz)),
-        (np.full(n, -g.finger_length - g.palm_length), np.full(n, -g.finger_length),
+        (np.full(n, -g.palm_offset - g.palm_length), np.full(n, -g.palm_offset),
          np.full(n, -g.palm_width / 2), np.full(n, g.palm_width / 2),
          np.full(n, -g.palm_thickness / 2), np.full(n, g.palm_thickness / 2)),
     ]

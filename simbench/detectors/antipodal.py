@@ -6,7 +6,8 @@ Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground tr
    (:func:`simbench.sensing.pointcloud.normals_from_depth`);
 2. table: the lowest well-populated 2 mm bin of world z (the table is horizontal and is the
    lowest large plane), refined by the median of z within ±5 mm; points < 1 cm above it
-   are dropped; the rest is voxel-downsampled (4 mm);
+   are dropped; the rest is voxel-downsampled (4 mm) and cleared of isolated points
+   (flying pixels: fewer than 5 neighbours within 1 cm);
 3. candidates (GPD, ten Pas et al. 2017: grasp frames searched around sampled points):
    ``n_seeds`` points drawn with the ``reset`` seed; at each, approaches straight down and
    tilted 20° toward 4 azimuths, 12 closing angles over 180°, pad centres 2 and 3 cm below
@@ -159,7 +160,13 @@ class AntipodalDetector(Detector):
             return None
         P, N = P[above], N[above]
         keep = voxel_downsample(P, self.voxel)
-        return P[keep], N[keep], table_z
+        P, N = P[keep], N[keep]
+        # Radius outlier removal: flying pixels at depth edges have few neighbours (a surface
+        # at the voxel spacing has ~20 within 2.5 voxels).
+        dense = cKDTree(P).query_ball_point(P, 2.5 * self.voxel, return_length=True) >= 5
+        if dense.sum() < 20:
+            return None
+        return P[dense], N[dense], table_z
 
     def _neighbourhoods(self, pts: FloatArray, tree_xy: cKDTree,
                         seeds: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
