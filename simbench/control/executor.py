@@ -92,6 +92,7 @@ class ExecutorConfig:
     # the bin centre; objects then fall ~3 cm and stay in (measured: no bounce-outs).
     release_clearance: float = 0.03
     release_time: float = 0.30  # s waited after opening over the bin, for the object to land
+    release_gap: float = 0.015  # m each pad backs off from the object to release it
 
 
 @dataclass
@@ -322,8 +323,15 @@ class PickPlaceExecutor:
                 held = self.objects_in_hand(data) or in_lifted
                 self.move_to(data, self.release_pose(data, held), sp.linear, "to_bin", settle=True)
                 in_bin = self.objects_in_hand(data)
-                self.set_opening(data, robot.GRIPPER_MAX_OPENING)
+                # Open only a little: a finger inside a hollow object (a rim grasp) opened to
+                # the full stroke wedges against the far wall and carries it away (seen).
+                self.set_opening(data, opening + 2 * cfg.release_gap)
                 self.hold(data, cfg.release_time)
+                for _ in range(round(cfg.release_time / cfg.control_dt)):  # still on a finger?
+                    if not self.gripper.objects_on_fingers(data):
+                        break
+                    self._physics(data)
+                self.set_opening(data, robot.GRIPPER_MAX_OPENING)
             else:
                 self.set_opening(data, robot.GRIPPER_MAX_OPENING)
         else:

@@ -75,18 +75,28 @@ class Gripper:
         data.ctrl[act] = 0.0  # keep squeezing at the force limit, as the real gripper does
         return last
 
-    def objects_in_hand(self, data: mujoco.MjData) -> tuple[int, ...]:
-        """Objects touching both fingers (pads or finger links) right now."""
+    def _touching(self, data: mujoco.MjData) -> list[set[int]]:
+        """Objects in contact with the left and the right finger (pads or finger links)."""
+        touching: list[set[int]] = [set(), set()]
         n = data.ncon
         if n == 0:
-            return ()
+            return touching
         g = data.contact.geom[:n]
-        touching: list[set[int]] = [set(), set()]
         for a, b in ((g[:, 0], g[:, 1]), (g[:, 1], g[:, 0])):
             side, obj = self._side[a], self.geom_object[b]
             for s in (0, 1):
                 touching[s].update(int(o) for o in obj[(side == s) & (obj >= 0)])
-        return tuple(sorted(touching[0] & touching[1]))
+        return touching
+
+    def objects_in_hand(self, data: mujoco.MjData) -> tuple[int, ...]:
+        """Objects touching both fingers right now."""
+        left, right = self._touching(data)
+        return tuple(sorted(left & right))
+
+    def objects_on_fingers(self, data: mujoco.MjData) -> tuple[int, ...]:
+        """Objects touching either finger (e.g. still hanging on one after opening)."""
+        left, right = self._touching(data)
+        return tuple(sorted(left | right))
 
     def held_extent(self, data: mujoco.MjData, objects: tuple[int, ...]) -> tuple[np.ndarray, float]:
         """(xy centre, lowest z) of the objects' collision geoms, from their world AABB corners."""
