@@ -221,3 +221,14 @@ def test_antipodal_blind_on_missing_depth(three_objects) -> None:
     _, _, on = _on_box(gs, blind, poses[0])
     assert not on.any()
     assert len(gs) > 0   # the cylinder and the cup are still seen
+
+
+def test_pixel_normals_match_sensing(three_objects) -> None:
+    from simbench.detectors.antipodal import pixel_normals
+    from simbench.sensing.pointcloud import normals_from_depth
+    obs, _, _ = three_objects
+    d = obs.depth.astype(np.float64)
+    rng = np.random.default_rng(1)
+    rows, cols = rng.integers(0, H, 500), rng.integers(0, W, 500)
+    full = normals_from_depth(d, obs.K)[rows, cols]
+    np.testing.assert_allclose(pixel_normals(d, obs.K, rows, cols), full, atol=1e-9)

@@ -2,8 +2,9 @@
 
 Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground truth):
 
-1. back-project the depth (0 = invalid) to a world cloud, normals from the depth image
-   (:func:`simbench.sensing.pointcloud.normals_from_depth`);
+1. back-project the depth (0 = invalid) to a world cloud; normals from the depth image with
+   the stencil of :func:`simbench.sensing.pointcloud.normals_from_depth`, evaluated only at
+   the pixels kept after step 2 (:func:`pixel_normals`);
 2. table: the lowest well-populated 2 mm bin of world z (the table is horizontal and is the
    lowest large plane), refined by the median of z within ±5 mm; points < 1 cm above it
    are dropped; the rest is voxel-downsampled (4 mm) and cleared of isolated points
@@ -51,9 +52,9 @@ from simbench.gripper_model import (
     collision_free,
     lowest_fingertip_z,
 )
-from simbench.sensing.pointcloud import depth_to_points, normals_from_depth
+from simbench.sensing.pointcloud import depth_to_points
 
-__all__ = ["AntipodalDetector", "estimate_table_height", "voxel_downsample"]
+__all__ = ["AntipodalDetector", "estimate_table_height", "pixel_normals", "voxel_downsample"]
 
 FloatArray = NDArray[np.float64]
 HALF_WINDOW = 0.0425
@@ -81,9 +82,40 @@ def estimate_table_height(z: FloatArray, bin_size: float = 0.002, min_frac: floa
 
 def voxel_downsample(points: FloatArray, voxel: float) -> NDArray[np.intp]:
     """Indices of one point per occupied ``voxel`` cube (the first in input order)."""
-    key = np.floor(points / voxel).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    cell = np.floor(points / voxel).astype(np.int64)
+    cell -= cell.min(0)
+    dims = cell.max(0) + 1
+    _, first = np.unique(np.ravel_multi_index(cell.T, dims), return_index=True)
     return np.sort(first)
+
+
+def pixel_normals(depth: FloatArray, K: FloatArray, rows: NDArray[np.intp], cols: NDArray[np.intp],
+                  window: int = 2, max_jump_m: float = 0.02) -> FloatArray:
+    """Camera-frame unit normals at pixels ``(rows, cols)``, toward the camera; 0 if undefined.
+
+    The stencil of :func:`simbench.sensing.pointcloud.normals_from_depth` evaluated at the
+    sampled pixels only (it costs ~0.4 s on a whole 640×480 frame here):
+    ``n ∝ (X(u+w) − X(u−w)) × (X(v+w) − X(v−w))``, undefined when a neighbour is outside
+    the image, invalid, or more than ``max_jump_m`` away in depth.
+    """
+    h, w = depth.shape
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    z0 = depth[rows, cols]
+
+    def point(r: NDArray[np.intp], c: NDArray[np.intp]) -> tuple[FloatArray, NDArray[np.bool_]]:
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        z = np.where(inside, depth[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], 0.0)
+        ok = inside & (z > 0) & (np.abs(z - z0) <= max_jump_m)
+        return np.stack([(c - cx) * z / fx, (r - cy) * z / fy, z], -1), ok
+
+    (pr, a), (pl, b) = point(rows, cols + window), point(rows, cols - window)
+    (pd, c), (pu, d) = point(rows + window, cols), point(rows - window, cols)
+    n = np.cross(pr - pl, pd - pu)
+    norm = np.linalg.norm(n, axis=1)
+    ok = a & b & c & d & (norm > 1e-12)
+    n = np.where(ok[:, None], n / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
+    X = np.stack([(cols - cx) * z0 / fx, (rows - cy) * z0 / fy, z0], -1)
+    return np.where((np.einsum("ni,ni->n", n, X) > 0)[:, None], -n, n)
 
 
 @register("antipodal")
@@ -152,15 +184,17 @@ class AntipodalDetector(Detector):
         if valid.sum() < 50:
             return None
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        rows, cols = np.nonzero(valid)
         P = depth_to_points(depth, obs.K)[valid] @ T[:3, :3].T + T[:3, 3]
-        N = normals_from_depth(depth, obs.K)[valid] @ T[:3, :3].T
         table_z = estimate_table_height(P[:, 2])
         above = P[:, 2] > table_z + 0.01
         if above.sum() < 20:
             return None
-        P, N = P[above], N[above]
+        P, rows, cols = P[above], rows[above], cols[above]
         keep = voxel_downsample(P, self.voxel)
-        P, N = P[keep], N[keep]
+        P, rows, cols = P[keep], rows[keep], cols[keep]
+        N = pixel_normals(depth.astype(np.float64), np.asarray(obs.K, dtype=np.float64),
+                          rows, cols) @ T[:3, :3].T
         # Radius outlier removal: flying pixels at depth edges have few neighbours (a surface
         # at the voxel spacing has ~20 within 2.5 voxels).
         dense = cKDTree(P).query_ball_point(P, 2.5 * self.voxel, return_length=True) >= 5
