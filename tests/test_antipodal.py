@@ -232,3 +232,11 @@ def test_pixel_normals_match_sensing(three_objects) -> None:
     rows, cols = rng.integers(0, H, 500), rng.integers(0, W, 500)
     full = normals_from_depth(d, obs.K)[rows, cols]
     np.testing.assert_allclose(pixel_normals(d, obs.K, rows, cols), full, atol=1e-9)
+
+
+def test_detectors_do_not_import_mujoco() -> None:
+    import subprocess
+    import sys
+    code = ("import sys, simbench.detectors.antipodal, simbench.detectors.oracle; "
+            "sys.exit(int('mujoco' in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0

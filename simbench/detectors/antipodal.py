@@ -52,7 +52,6 @@ from simbench.gripper_model import (
     collision_free,
     lowest_fingertip_z,
 )
-from simbench.sensing.pointcloud import depth_to_points
 
 __all__ = ["AntipodalDetector", "estimate_table_height", "pixel_normals", "voxel_downsample"]
 
@@ -185,7 +184,12 @@ class AntipodalDetector(Detector):
             return None
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
         rows, cols = np.nonzero(valid)
-        P = depth_to_points(depth, obs.K)[valid] @ T[:3, :3].T + T[:3, 3]
+        # Back-projection X = z K⁻¹ [u, v, 1]ᵀ (simbench.sensing.pointcloud does the same; not
+        # imported, because simbench.sensing pulls in MuJoCo and detectors must not).
+        K = np.asarray(obs.K, dtype=np.float64)
+        z = depth[rows, cols].astype(np.float64)
+        P = np.stack([(cols - K[0, 2]) * z / K[0, 0], (rows - K[1, 2]) * z / K[1, 1], z], 1)
+        P = P @ T[:3, :3].T + T[:3, 3]
         table_z = estimate_table_height(P[:, 2])
         above = P[:, 2] > table_z + 0.01
         if above.sum() < 20:
@@ -193,8 +197,7 @@ class AntipodalDetector(Detector):
         P, rows, cols = P[above], rows[above], cols[above]
         keep = voxel_downsample(P, self.voxel)
         P, rows, cols = P[keep], rows[keep], cols[keep]
-        N = pixel_normals(depth.astype(np.float64), np.asarray(obs.K, dtype=np.float64),
-                          rows, cols) @ T[:3, :3].T
+        N = pixel_normals(depth.astype(np.float64), K, rows, cols) @ T[:3, :3].T
         # Radius outlier removal: flying pixels at depth edges have few neighbours (a surface
         # at the voxel spacing has ~20 within 2.5 voxels).
         dense = cKDTree(P).query_ball_point(P, 2.5 * self.voxel, return_length=True) >= 5
