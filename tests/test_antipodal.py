@@ -240,3 +240,11 @@ def test_detectors_do_not_import_mujoco() -> None:
     code = ("import sys, simbench.detectors.antipodal, simbench.detectors.oracle; "
             "sys.exit(int('mujoco' in sys.modules))")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def test_antipodal_empty_inputs() -> None:
+    det = AntipodalDetector()
+    table_only, _ = scene_obs([])
+    zero = Observation(rgb=table_only.rgb, depth=np.zeros((H, W), np.float32), K=K,
+                       world_T_cam=table_only.world_T_cam)
+    assert len(det.detect(table_only)) == 0 and len(det.detect(zero)) == 0

@@ -167,3 +167,18 @@ def test_eight_objects_runtime() -> None:
     elapsed = time.perf_counter() - t
     assert set(np.unique(gs.object_ids).tolist()) == set(range(8))
     assert elapsed < 3.0   # ~0.2 s here; loose for shared CI machines
+
+
+def test_ungraspable_and_empty_scenes() -> None:
+    wide = trimesh.creation.box(extents=(0.12, 0.12, 0.05))   # wider than the stroke
+    gs = OracleDetector().detect(make_obs([wide], [pose(0, 0, 0.025)])).validate()
+    assert len(gs) == 0
+    obs = make_obs([BOX], [pose(0, 0, 0.04)])
+    p = obs.privileged
+    empty = Privileged(clean_depth=p.clean_depth, segmentation=p.segmentation,
+                       object_ids=np.zeros(0, np.int64), object_names=(),
+                       object_poses=np.zeros((0, 4, 4)), object_meshes=(), object_kinds=(),
+                       table_height=0.0)
+    bare = Observation(rgb=obs.rgb, depth=obs.depth, K=obs.K, world_T_cam=obs.world_T_cam,
+                       privileged=empty)
+    assert len(OracleDetector().detect(bare)) == 0
