@@ -10,13 +10,16 @@ Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground tr
    are dropped; the rest is voxel-downsampled (4 mm) and cleared of isolated points
    (flying pixels: fewer than 5 neighbours within 1 cm);
 3. candidates (GPD, ten Pas et al. 2017: grasp frames searched around sampled points):
-   ``n_seeds`` points drawn with the ``reset`` seed; at each, approaches straight down and
-   tilted 20° toward 4 azimuths, 12 closing angles over 180°, pad centres 2 and 3 cm below
-   the first surface (fewer when the table is closer);
+   ``n_seeds`` = 200 points drawn with the ``reset`` seed; at each, approaches straight down
+   (12 closing angles over 180°) and tilted 20° toward 4 azimuths (6 angles each), pad
+   centres 2 and 3 cm below the first surface (less when the table is closer); nearby
+   seeds giving the same grasp (frame, depth, 4 mm cell) are merged;
 4. contacts under the single-view *extrusion* assumption (the camera sees tops; what is
    seen continues down along the approach): in the finger footprint
    ``|y'| ≤ 42.5 mm, |z'| ≤ 11 mm`` the points above the fingertip plane give the contacts
-   ``y'_max``, ``y'_min`` (width ∈ [5, 80] mm, window edges untouched);
+   ``y'_max``, ``y'_min`` (width ∈ [5, 80] mm, window edges untouched); the footprint,
+   which is the space between the fingers from the first surface down to the fingertips,
+   must hold ≥ 8 points (no empty grasps);
 5. antipodality per side (friction cone μ = 0.5, Nguyen 1988): in-plane angle ``φ`` of the
    silhouette (slope of the per-z-bin extreme ``y'`` against ``z'``) and out-of-plane tilt
    ``ψ`` of the contact surface (mean depth normal of the extreme band; a band whose normals
