@@ -134,6 +134,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     except RunError as exc:
         print(f"simbench: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"simbench: interrupted; finished episodes are kept: simbench run --resume --out {out}",
+              file=sys.stderr)
+        return 130
     print(result.report)
     print(f"{result.finished}/{result.total} episodes; {result.health}", file=sys.stderr)
     print(f"results in {out}", file=sys.stderr)

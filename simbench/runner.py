@@ -151,7 +151,7 @@ class LocalPool:
 
     def _spawn(self, slot: int) -> None:
         here, there = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=worker_main, args=(there, self.spec), name=f"simbench-worker-{slot}",
+        proc = self._ctx.Process(target=worker_main, args=(there, self.spec, os.getpid()), name=f"simbench-worker-{slot}",
                                  daemon=True)
         with _environ(thread_env()):
             proc.start()

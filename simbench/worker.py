@@ -141,7 +141,7 @@ class EpisodeWorker:
         except Exception as exc:  # noqa: BLE001 - a harness bug fails this episode, not the run
             self._evict(track, scene)  # its state is suspect
             if video:
-                video.finish(None, [])
+                self._finish_video(video, key, None, [])
             return EpisodeResult(key, None, error=f"{type(exc).__name__}: {exc}", pid=pid, built_scene=built)
         why = _diverged(rt.data)
         if why and episode.end_reason != "sim_error":
@@ -152,7 +152,7 @@ class EpisodeWorker:
                 errors[a.attempt] = calls[a.attempt - 1].error  # one detect call per attempt
                 kinds[a.attempt] = calls[a.attempt - 1].kind
         if video:
-            video.finish(episode, attempts)
+            self._finish_video(video, key, episode, attempts)
         return EpisodeResult(key, episode, tuple(attempts), errors, kinds, pid=pid, built_scene=built)
 
     def _sim_error_episode(self, rt: Any, key: EpisodeKey) -> EpisodeRecord:
@@ -170,6 +170,14 @@ class EpisodeWorker:
         video.attach()
         return video
 
+    @staticmethod
+    def _finish_video(video: Any, key: EpisodeKey, episode: EpisodeRecord | None,
+                      attempts: list[AttemptRecord]) -> None:
+        try:
+            video.finish(episode, attempts)
+        except Exception as exc:  # noqa: BLE001 - a video is a by-product; the episode's result stands
+            print(f"simbench: no video of {key}: {type(exc).__name__}: {exc}", file=sys.stderr)
+
     def close(self) -> None:
         for rt in self._runtimes.values():
             rt.close()
@@ -185,11 +193,12 @@ def _die_with_parent() -> None:
             pass
 
 
-def worker_main(conn: Connection, spec: WorkerSpec) -> None:
+def worker_main(conn: Connection, spec: WorkerSpec, runner_pid: int) -> None:
     """Process entry point of the local pool: ``ready``, then one ``result`` per key received."""
     _die_with_parent()
-    if os.getppid() == 1:  # the runner died before the death signal was armed
+    if os.getppid() != runner_pid:  # the runner died before the death signal was armed
         return
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the runner's to handle (it stops us)
     try:
         worker = EpisodeWorker(spec)
     except BaseException as exc:  # noqa: BLE001 - reported to the runner, which stops the run

@@ -51,13 +51,15 @@ def run(cfg: RunConfig, out: Path, **options: object) -> RunResult:
 
 
 @functools.lru_cache(maxsize=1)
-def reference_run() -> Path:
+def reference_result() -> RunResult:
     """2 scenes × 2 trials of the tiny suite on one local worker (shared by the test files)."""
     root = Path(tempfile.mkdtemp(prefix="simbench-ref-"))
     atexit.register(shutil.rmtree, root, True)
-    out = root / "ref"
-    run(tiny_config(write_suite(root)), out, workers=1)
-    return out
+    return run(tiny_config(write_suite(root)), root / "ref", workers=1)
+
+
+def reference_run() -> Path:
+    return reference_result().out
 
 
 def tables(run_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:

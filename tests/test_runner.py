@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from runner_helpers import (
     assert_same_tables,
+    reference_result,
     reference_run,
     run,
     tables,
@@ -53,17 +54,22 @@ def test_workers_1_and_2_give_identical_tables(tmp_path):
     assert att.groupby(["scene", "trial"])["attempt"].apply(list).map(lambda a: a == sorted(a)).all()
 
 
-def test_one_worker_builds_each_scene_once(tmp_path):
-    result = run(tiny_config(write_suite(tmp_path), scenes=2, trials=1), tmp_path / "w1", workers=1)
-    assert result.stats.scene_builds == 2 and len(result.stats.pids) == 1
+def test_one_worker_builds_each_scene_once():
+    stats = reference_result().stats  # one worker played 2 scenes × 2 trials
+    assert stats.scene_builds == 2 and len(stats.pids) == 1 and stats.worker_deaths == 0
 
 
 @pytest.mark.skipif(not ray_available(), reason="ray not installed (pip install 'simbench[ray]')")
 def test_ray_backend_gives_the_local_pools_tables(tmp_path):
-    result = run(tiny_config(write_suite(tmp_path)), tmp_path / "ray", workers=2, backend="ray")
-    assert result.finished == 4 and not result.failures
-    assert result.stats.startup_s > 0
-    assert_same_tables(reference_run(), tmp_path / "ray")
+    # Scene 1's two trials, one per actor (Ray's start dominates: keep the episodes few).
+    out = tmp_path / "ray"
+    result = run(tiny_config(write_suite(tmp_path), scenes=1, trials=2), out, workers=2, backend="ray")
+    assert result.finished == 2 and not result.failures and result.stats.startup_s > 0
+    assert len(result.stats.pids) == 2
+    ref_att, ref_eps = tables(reference_run())
+    att, eps = tables(out)
+    pd.testing.assert_frame_equal(att, ref_att[ref_att.scene == 1].reset_index(drop=True))
+    pd.testing.assert_frame_equal(eps, ref_eps[ref_eps.scene == 1].reset_index(drop=True))
 
 
 def test_video_writes_one_mp4_per_episode_without_changing_results(tmp_path):
