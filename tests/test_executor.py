@@ -13,7 +13,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from simbench.config import BinConfig
-from simbench.control.executor import ExecutionResult, PickPlaceExecutor
+from simbench.control.executor import (
+    ExecutionResult,
+    PickPlaceExecutor,
+    SimulationError,
+)
 from simbench.control.motion import (
     MIN_JERK_PEAK,
     Segment,
@@ -170,6 +174,14 @@ def test_fingertips_on_object_top_is_collision(rig) -> None:
     grasp[2, 3] = 0.09  # fingertips (1.75 cm below the TCP) land on the box top at 8 cm
     _, result, verdict, _ = _attempt(rig, grasp, width=0.03)
     assert verdict.outcome == "collision" and result.blocked_in == "advance"
+
+
+def test_divergence_raises_simulation_error(rig) -> None:
+    model, data, ex, _ = rig
+    _reset(model, data, ex)
+    data.qfrc_applied[ex.ids.arm_dof_adr[0]] = 1e30  # blows up the first physics step
+    with pytest.raises(SimulationError):
+        ex.execute(data, _grasp("box"), width=0.06)
 
 
 def test_ik_reachability(rig) -> None:

@@ -137,17 +137,23 @@ class PickPlaceExecutor:
         self._joint_speed = PANDA_MAX_JOINT_SPEED * SPEED_FRACTION
         self.timings = Timings()
         self._q_ref = robot.HOME_QPOS.copy()
-        self._warnings0 = 0
+        self._warnings0 = 0  # divergence warnings counted before this attempt
         self.max_tracking_error = 0.0  # of the last follow() (m), for diagnostics
 
     # -- low level --------------------------------------------------------------------------
     def _arm_q(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.ids.arm_qpos_adr].copy()
 
+    @staticmethod
+    def _divergence_warnings(data: mujoco.MjData) -> int:
+        # MuJoCo resets the state itself on a bad qpos/qvel/qacc and only counts a warning.
+        w = mujoco.mjtWarning
+        return sum(int(data.warning[k].number) for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
+
     def _check(self, data: mujoco.MjData) -> None:
-        bad = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > self._warnings0
+        bad = self._divergence_warnings(data) > self._warnings0
         if bad or not np.all(np.isfinite(data.qpos)):
-            raise SimulationError("physics diverged (non-finite state or bad acceleration)")
+            raise SimulationError("physics diverged (non-finite state or a bad qpos/qvel/qacc warning)")
 
     def _physics(self, data: mujoco.MjData, q_from: np.ndarray | None = None,
                  q_to: np.ndarray | None = None) -> None:
@@ -285,7 +291,7 @@ class PickPlaceExecutor:
         """Run the full DESIGN §4 motion for a TCP grasp pose (4×4, world) and opening."""
         cfg, sp = self.config, self.config.speeds
         t_start = data.time
-        self._warnings0 = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        self._warnings0 = self._divergence_warnings(data)
         mujoco.mj_forward(self.model, data)
         self._q_ref = self._arm_q(data)
         approach = grasp_tcp[:3, 2]
