@@ -149,7 +149,7 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     from simbench.gate import GateError, write_baseline
 
     try:
-        baseline = write_baseline(Path(args.run), Path(args.out))
+        baseline = write_baseline([Path(r) for r in args.runs], Path(args.out))
     except GateError as exc:
         raise UsageError(str(exc)) from None
     counts = "; ".join(f"{t} {c['successes']}/{c['attempts']}" for t, c in baseline["tracks"].items())
@@ -288,8 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("baseline", help="write a regression baseline (success counts per track) from a run")
-    p.add_argument("run", help="run directory")
+    p = sub.add_parser("baseline", help="write a regression baseline (success counts per track) from a run, "
+                                        "or several runs of one configuration with other seeds, pooled")
+    p.add_argument("runs", nargs="+", metavar="RUN", help="run directories (only their seeds may differ)")
     p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. results/baselines/NAME.json)")
     p.set_defaults(func=cmd_baseline)
 

@@ -1,7 +1,8 @@
 """The CI regression gate: ``simbench baseline`` writes one, ``simbench check`` tests a run.
 
-A baseline is a small JSON file: per track the successes and counted attempts of a run (the
-success-rate denominator of :mod:`simbench.metrics`), plus the configuration it came from.
+A baseline is a small JSON file: per track the successes and counted attempts of a run, or
+of several runs of one configuration with different seeds pooled (the success-rate
+denominator of :mod:`simbench.metrics`), plus the configuration it came from.
 ``check`` runs :func:`simbench.metrics.drop_gate` — a one-sided Fisher exact test of "the
 run's success rate is lower than the baseline's" — per track at ``alpha / m`` for m tracks
 (Bonferroni), so the chance that an unchanged detector fails the gate on any track stays at
@@ -15,6 +16,7 @@ the real false-alarm rate can differ from the nominal one. It is measured with A
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import dataclass
@@ -66,19 +68,50 @@ def _run_info(manifest: dict[str, Any]) -> dict[str, Any]:
     config = manifest.get("config", {})
     hashed = config.get("hashed", {})
     return {"detector": manifest.get("detector"), "suite": manifest.get("suite", {}).get("name"),
-            "suite_config": hashed.get("suite"), "tracks": manifest.get("tracks"),
+            "suite_config_hash": _digest(hashed.get("suite")), "tracks": manifest.get("tracks"),
             "scenes": manifest.get("scenes"), "trials": manifest.get("trials"), "seed": manifest.get("seed"),
             "config_hash": manifest.get("config_hash"), "git_revision": manifest.get("git_revision")}
 
 
-def write_baseline(run_dir: Path, out_file: Path) -> dict[str, Any]:
-    """Write the baseline of a finished run; returns it."""
-    att, eps, manifest = _load_run(run_dir)
-    failed = manifest.get("status", {}).get("episodes_failed", [])
-    if failed:
-        raise GateError(f"{run_dir} has {len(failed)} failed episodes; a baseline needs a complete run")
-    baseline = {"format": FORMAT, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "run": _run_info(manifest),
-                "tracks": track_counts(att, eps)}
+def _same_but_seed(manifest: dict[str, Any]) -> str:
+    hashed = dict(manifest.get("config", {}).get("hashed", {}))
+    hashed.pop("seed", None)
+    return json.dumps(hashed, sort_keys=True, default=str)
+
+
+def _digest(obj: Any) -> str | None:
+    if obj is None:
+        return None
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def write_baseline(run_dirs: Path | list[Path], out_file: Path) -> dict[str, Any]:
+    """Write the baseline of one finished run, or of several pooled; returns it.
+
+    Pooled runs must share their configuration except the seed: their counts add up, which
+    makes the baseline's rate precise and the gate more powerful (the run it is compared with
+    is then the only noisy side).
+    """
+    dirs = [Path(run_dirs)] if isinstance(run_dirs, (str, Path)) else [Path(d) for d in run_dirs]
+    pooled: dict[str, dict[str, int]] = {}
+    infos = []
+    for d in dirs:
+        att, eps, manifest = _load_run(d)
+        failed = manifest.get("status", {}).get("episodes_failed", [])
+        if failed or _incomplete(manifest, len(eps)):
+            raise GateError(f"{d} has failed or missing episodes; a baseline needs complete runs")
+        if infos and _same_but_seed(manifest) != _same_but_seed(infos[0][1]):
+            raise GateError(f"{d} has another configuration than {dirs[0]} (only the seed may differ)")
+        infos.append((d, manifest))
+        for track, c in track_counts(att, eps).items():
+            into = pooled.setdefault(track, dict.fromkeys(c, 0))
+            for k, v in c.items():
+                into[k] += v
+    run = _run_info(infos[0][1])
+    run["seed"] = [m.get("seed") for _, m in infos] if len(infos) > 1 else run["seed"]
+    run["runs"] = len(infos)
+    baseline = {"format": FORMAT, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "run": run,
+                "tracks": pooled}
     out_file = Path(out_file)
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(json.dumps(baseline, indent=2) + "\n")
@@ -144,5 +177,5 @@ def config_note(run_dir: Path, baseline_path: Path) -> str:
     baseline = load_baseline(baseline_path)
     _, _, manifest = _load_run(run_dir)
     mine, theirs = _run_info(manifest), baseline.get("run", {})
-    diffs = [k for k in ("detector", "suite_config") if theirs.get(k) is not None and mine.get(k) != theirs.get(k)]
+    diffs = [k for k in ("detector", "suite_config_hash") if theirs.get(k) is not None and mine.get(k) != theirs.get(k)]
     return f"note: run and baseline differ in {', '.join(diffs)}" if diffs else ""

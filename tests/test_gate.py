@@ -61,7 +61,8 @@ class AboveDetector(Detector):
         return GraspSet.from_components(scores=[1.0], widths=[0.08], R=R[None], t=t[None])
 
 
-def _fake_run(folder, counts: dict[str, tuple[int, int]], failed: list | None = None, total: int | None = None):
+def _fake_run(folder, counts: dict[str, tuple[int, int]], failed: list | None = None, total: int | None = None,
+              seed: int = 0, detector: str = "d"):
     """A run directory whose tracks have (successes, attempts), two attempts per episode."""
     folder.mkdir(parents=True, exist_ok=True)
     attempts, episodes = [], []
@@ -79,7 +80,9 @@ def _fake_run(folder, counts: dict[str, tuple[int, int]], failed: list | None = 
     write_parquet(attempts_frame(attempts), folder / "attempts.parquet")
     write_parquet(episodes_frame(episodes), folder / "episodes.parquet")
     status = {"episodes_total": total or len(episodes), "episodes_failed": failed or []}
-    (folder / "manifest.json").write_text(json.dumps({"detector": "d", "suite": {"name": "s"}, "status": status}))
+    config = {"hashed": {"detector": detector, "seed": seed, "suite": {"name": "s"}}}
+    (folder / "manifest.json").write_text(json.dumps({"detector": detector, "suite": {"name": "s"}, "seed": seed,
+                                                      "config": config, "status": status}))
     return folder
 
 
@@ -105,13 +108,25 @@ def test_alpha_is_split_over_the_tracks(tmp_path):
     assert check_run(run_dir, tmp_path / "b.json", alpha=0.10).failed
 
 
+def test_a_baseline_pools_runs_that_differ_only_in_seed(tmp_path, capsys):
+    a = _fake_run(tmp_path / "a", {"general": (10, 20)}, seed=1)
+    b = _fake_run(tmp_path / "b", {"general": (15, 20)}, seed=2)
+    assert main(["baseline", str(a), str(b), "--out", str(tmp_path / "pool.json")]) == 0
+    pooled = json.loads((tmp_path / "pool.json").read_text())
+    assert pooled["tracks"]["general"]["successes"] == 25 and pooled["tracks"]["general"]["attempts"] == 40
+    assert pooled["run"]["seed"] == [1, 2] and pooled["run"]["runs"] == 2
+    other = _fake_run(tmp_path / "c", {"general": (15, 20)}, seed=3, detector="e")
+    assert main(["baseline", str(a), str(other), "--out", str(tmp_path / "bad.json")]) == 2
+    assert "only the seed may differ" in capsys.readouterr().err and not (tmp_path / "bad.json").exists()
+
+
 def test_an_incomplete_run_fails_the_gate(tmp_path, capsys):
     base = _fake_run(tmp_path / "base", {"general": (10, 20)})
     write_baseline(base, tmp_path / "b.json")
     short = _fake_run(tmp_path / "short", {"general": (10, 20)}, failed=[["general", 1, 3]], total=11)
     assert main(["check", str(short), "--baseline", str(tmp_path / "b.json")]) == 1
     assert "run incomplete: 1 episode(s) failed" in capsys.readouterr().err
-    with pytest.raises(Exception, match="failed episodes"):
+    with pytest.raises(Exception, match="failed or missing episodes"):
         write_baseline(short, tmp_path / "c.json")
 
 
