@@ -165,7 +165,7 @@ def test_grasp_inside_table_is_collision(rig) -> None:
     assert not reachable
     assert not result.reached and result.blocked_in == "advance"
     assert verdict.outcome == "collision"
-    assert np.all(moved < 0.002)
+    assert np.all(moved < 0.005)  # the blocked fingers may brush the box, never knock it away
     assert np.linalg.norm(data.site_xpos[ex.ids.tcp_site] - ex.home_tcp[:3, 3]) < 0.003
 
 

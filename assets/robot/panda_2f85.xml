@@ -45,15 +45,15 @@
     cone=elliptic + impratio=10: elliptic friction cones model Coulomb friction exactly (no
     pyramid facets), and impratio > 1 makes friction constraints stiffer than normal ones, which
     removes most of the soft-contact "creep" that lets a held object slide out of a grasp.
-    noslip_iterations=5: a post-solve projection that removes the residual tangential drift that
-    soft constraints still allow; cheap, and only active where there is friction.
+    noslip off (0 iterations): the noslip post-solve projection would remove the last residual
+    drift, but it makes a cluttered-scene step 2.4x slower (122 vs 51 us at rest) for < 0.1 mm
+    less slip in the hold test below, and oracle episodes succeed as often without it (56/56).
     Measured with the 0.5 kg box hold of tests/test_gripper.py (box motion in the TCP frame,
-    during the 20 cm lift / then during the 2 s hold): these settings 0.43 / 0.00 mm;
-    noslip off 0.44 / 0.07 mm; impratio=1 and noslip off 0.69 / 0.68 mm (steady creep);
+    during the 20 cm lift / then during the 2 s hold): these settings 0.44 / 0.07 mm;
+    with noslip_iterations=5 0.43 / 0.00 mm; impratio=1 and noslip off 0.69 / 0.68 mm (steady creep);
     pyramidal cones 1.85 / 2.55 mm with a chattering grip.
   -->
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"
-          noslip_iterations="5"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <asset>
     <material name="panda_white" rgba="0.95 0.95 0.95 1" specular="0.4" shininess="0.5"/>
