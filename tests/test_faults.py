@@ -84,37 +84,47 @@ def test_raising_nan_and_slow_detectors_are_attempt_outcomes(tmp_path):
 
 
 _DIVERGE = _trial_of_seed(FOUR_ATTEMPTS, 2)
+_FAULT: dict = {}
 
 
 class DivergingDetector(Detector):
     """Valid grasps; trial 0's physics blows up mid-grasp (a huge applied force: MuJoCo's
-    bad-acceleration warning, which the executor checks), trial 1 gets a bad-velocity warning
-    (MuJoCo then resets the state silently; the executor does not check it, the runner does)."""
+    bad-acceleration warning, caught by the executor), trial 1 gets a bad-velocity warning
+    between attempts (the executor counts warnings from its attempt's start; the runner's
+    end-of-episode check catches it: divergence outside an attempt)."""
 
     name = "diverging"
 
-    def reset(self, seed: int) -> None:
-        self.trial = _DIVERGE[seed]
+    def reset(self, seed: int) -> None:  # called in the workers only: never patch the test process
+        _install_physics_faults()
+        _FAULT["trial"] = _DIVERGE[seed]
 
     def detect(self, obs):
-        _arm_physics_fault(self.trial)  # in the worker only: never patch the test process
+        if _FAULT["trial"] == 1:
+            _FAULT["data"].warning[mujoco.mjtWarning.mjWARN_BADQVEL].number += 1
         return _centre_grasp(obs)
 
 
-def _arm_physics_fault(trial: int) -> None:
+def _install_physics_faults() -> None:
+    if _FAULT.get("installed"):
+        return
+    from simbench import episode
     from simbench.control.executor import PickPlaceExecutor
 
-    original = PickPlaceExecutor.__dict__.get("_original_physics") or PickPlaceExecutor._physics
-    PickPlaceExecutor._original_physics = original
+    physics, observe = PickPlaceExecutor._physics, episode.observe
 
-    def physics(self, data, q_from=None, q_to=None):
-        original(self, data, q_from, q_to)
-        if trial == 0:
-            data.qfrc_applied[0] = 1e30
-        elif data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 0:
-            data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number = 1
+    def faulty_physics(self, data, q_from=None, q_to=None):
+        physics(self, data, q_from, q_to)
+        if _FAULT["trial"] == 0:
+            data.qfrc_applied[0] = 1e30  # cleared by the next trial's reset
 
-    PickPlaceExecutor._physics = physics
+    def observing(rt, *args, **kwargs):
+        _FAULT["data"] = rt.data
+        return observe(rt, *args, **kwargs)
+
+    PickPlaceExecutor._physics = faulty_physics
+    episode.observe = observing
+    _FAULT["installed"] = True
 
 
 def test_physics_divergence_is_a_sim_error_episode(tmp_path, monkeypatch):
@@ -124,10 +134,9 @@ def test_physics_divergence_is_a_sim_error_episode(tmp_path, monkeypatch):
     result = run(cfg, tmp_path / "run", workers=2)
     assert result.finished == 2 and not result.failures
     att, eps = tables(tmp_path / "run")
-    assert list(eps.end_reason) == ["sim_error", "sim_error"]
-    first = att[att.trial == 0]
-    assert list(first.outcome) == ["sim_error"] and eps.attempts.iloc[0] == 0  # sim_error is not counted
-    assert not eps.cleared.any()
+    assert list(eps.end_reason) == ["sim_error", "sim_error"] and not eps.cleared.any()
+    assert list(att[att.trial == 0].outcome) == ["sim_error"] and eps.attempts.iloc[0] == 0  # not counted
+    assert "sim_error" not in set(att[att.trial == 1].outcome)  # its attempts ran; the episode is flagged
     assert "sim_error episodes 2" in result.health
 
 
