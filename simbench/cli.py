@@ -13,6 +13,8 @@ import os
 import sys
 from pathlib import Path
 
+from simbench.dataset.cli import add_dataset_commands
+
 EXIT_USAGE = 2
 
 
@@ -334,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("detectors", help="list registered detectors, one line each")
     p.set_defaults(func=cmd_detectors)
+    add_dataset_commands(sub)
     return parser
 
 
