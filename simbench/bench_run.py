@@ -10,6 +10,7 @@ whether all configurations produced identical tables (less the ``_s`` timing col
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -30,6 +31,12 @@ class BenchRow:
     attempts: int
     wall_s: float  # whole run, less the backend start
     startup_s: float  # ray.init (0 for the local pool)
+    cpu_s: float  # CPU time of the workers in episodes
+
+    @property
+    def cores(self) -> float:
+        """Cores the episodes kept busy on average: W on an idle machine, less under contention."""
+        return self.cpu_s / self.wall_s
 
     @property
     def episodes_per_s(self) -> float:
@@ -61,12 +68,21 @@ def _one(suite_name: str, detector: str, track: str, scenes: int, trials: int, b
     result = run_benchmark(cfg, out, progress=Progress(), options=RunOptions(workers=workers, backend=backend))
     wall = time.perf_counter() - t0 - result.stats.startup_s
     _, eps = tables_without_timings(out)
-    return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, result.stats.startup_s), out
+    return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, result.stats.startup_s,
+                    result.stats.cpu_s), out
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "?"
 
 
 def bench_run(suite: str, detector: str, track: str, scenes: int, trials: int, workers: int,
               backends: tuple[str, ...] = ("local", "ray")) -> str:
     """Run the configurations and return the table as text."""
+    load_before = _load()
     configs = [("local", 1)] + [(b, workers) for b in backends if (b, workers) != ("local", 1)]
     rows: list[BenchRow] = []
     with tempfile.TemporaryDirectory(prefix="simbench-bench-") as tmp:
@@ -81,10 +97,13 @@ def bench_run(suite: str, detector: str, track: str, scenes: int, trials: int, w
     lines = [(f"simbench bench run — suite {suite}, track {track}, detector {detector}, {scenes} scenes × "
               f"{trials} trials ({rows[0].episodes} episodes, {rows[0].attempts} attempts)"),
              (f"  {'backend':<8}{'workers':>8}{'wall s':>9}{'episodes/s':>12}{'attempts/s':>12}{'speed-up':>10}"
-              f"{'start s':>9}")]
+              f"{'start s':>9}{'CPU s':>8}{'cores':>7}")]
     for r in rows:
         lines.append(f"  {r.backend:<8}{r.workers:>8}{r.wall_s:>9.1f}{r.episodes_per_s:>12.3f}"
-                     f"{r.attempts_per_s:>12.3f}{r.episodes_per_s / base:>9.2f}x{r.startup_s:>9.1f}")
-    lines.append("  (wall s: the whole run less the backend start; start s: ray.init)")
+                     f"{r.attempts_per_s:>12.3f}{r.episodes_per_s / base:>9.2f}x{r.startup_s:>9.1f}"
+                     f"{r.cpu_s:>8.1f}{r.cores:>7.2f}")
+    lines.append("  (wall s: the whole run less the backend start; start s: ray.init; CPU s: worker CPU time in "
+                 "episodes; cores: CPU s / wall s, W on an idle machine)")
+    lines.append(f"  load average before / after: {load_before} / {_load()} on {os.cpu_count()} CPUs")
     lines.append(f"  tables identical across configurations (less _s columns): {'yes' if same else 'NO'}")
     return "\n".join(lines)

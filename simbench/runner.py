@@ -69,6 +69,7 @@ class RunStats:
     failed: int = 0
     scene_builds: int = 0
     pids: set[int] = field(default_factory=set)
+    cpu_s: float = 0.0  # CPU time the workers spent in episodes (all processes, all threads)
 
 
 class Scheduler:
@@ -373,6 +374,7 @@ def run_episodes(spec: WorkerSpec, keys: list[EpisodeKey], callbacks: RunCallbac
                     key, s.key = s.key, None
                     tries[key] += 1
                     stats.pids.add(payload.pid)
+                    stats.cpu_s += payload.cpu_s
                     stats.scene_builds += int(payload.built_scene)
                     if payload.error:
                         stats.failed += 1

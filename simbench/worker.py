@@ -23,6 +23,7 @@ import ctypes
 import os
 import signal
 import sys
+import time
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection
@@ -61,6 +62,7 @@ class EpisodeResult:
     error: str = ""  # the episode could not be played (a harness exception)
     pid: int = 0
     built_scene: bool = False  # this episode had to build its scene's runtime
+    cpu_s: float = 0.0  # CPU time of the worker process spent on this episode (all its threads)
 
 
 def thread_env() -> dict[str, str]:
@@ -120,6 +122,11 @@ class EpisodeWorker:
             rt.close()
 
     def run(self, key: EpisodeKey) -> EpisodeResult:
+        cpu0 = time.process_time()
+        result = self._run(key)
+        return replace(result, cpu_s=time.process_time() - cpu0)
+
+    def _run(self, key: EpisodeKey) -> EpisodeResult:
         from simbench.control.executor import SimulationError
         from simbench.detector_call import recording
         from simbench.episode import run_episode
