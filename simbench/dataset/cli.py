@@ -106,9 +106,9 @@ def add_dataset_commands(sub: Any) -> None:
                    help=f"worker processes, one scene each (default the CPU count, {os.cpu_count()})")
     g.add_argument("--test-fraction", type=float, default=0.2,
                    help="last fraction of the scene indices that is the test split (default 0.2)")
-    g.add_argument("--label-voxel", type=float, default=0.012, help="grasp-point voxel size, m (default 0.012)")
-    g.add_argument("--label-views", type=_positive_int, default=32,
-                   help="approach views per grasp point (default 32; GraspNet 300)")
+    g.add_argument("--label-voxel", type=float, default=0.015, help="grasp-point voxel size, m (default 0.015)")
+    g.add_argument("--label-views", type=_positive_int, default=24,
+                   help="approach views per grasp point (default 24; GraspNet 300)")
     g.add_argument("--label-angles", type=_positive_int, default=12, help="in-plane angles (default 12)")
     g.set_defaults(func=cmd_dataset_generate)
 

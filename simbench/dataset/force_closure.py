@@ -15,10 +15,11 @@ mean crossing and the contact normal its normalised mean face normal — a soft-
 instead of a single ray, which makes edges and vertices (where one ray's normal is
 arbitrary) behave like a real pad touching them. Same for the − finger.
 
-**Antipodal test** (Nguyen 1988; the force-closure label of Dex-Net/PointNetGPD and
-GraspNet-1Billion): with ``d̂`` the unit vector from the + contact to the − contact, the
-grasp is in force closure at friction ``μ`` when the line between the contacts lies inside
-both friction cones, ``−n₊·d̂ ≥ cos(atan μ)`` and ``n₋·d̂ ≥ cos(atan μ)``. So one number
+**Antipodal test** (Nguyen 1988; the two-finger force-closure label of Dex-Net, GPD,
+PointNetGPD and GraspNet-1Billion): parallel pads squeeze along the closing axis, so the
+grasp is in force closure at friction ``μ`` when that axis lies inside both friction cones,
+``n₊·ŷ ≥ cos(atan μ)`` and ``−n₋·ŷ ≥ cos(atan μ)`` (with one contact line through both
+contacts, as in Dex-Net, this is the "line between the contacts" test). So one number
 decides every μ: ``μ_needed = tan(max cone angle)`` (∞ when a normal faces away), and a
 grasp is antipodal at μ iff ``μ_needed ≤ μ``. This is the binary force-closure metric; the
 wrench-space (Ferrari–Canny) part of Liang et al.'s "enhanced" metric is not computed — the
@@ -185,11 +186,9 @@ def contacts(p: LineProfile, widths: FloatArray, finger_thickness: float,
     clear = _finger_clear(p, w, finger_thickness)
     pp, n_p, ok_p = _patch(p, w, +1.0, touch_depth)
     pm, n_m, ok_m = _patch(p, w, -1.0, touch_depth)
-    d = pm - pp
-    dist = np.linalg.norm(d, axis=-1)
-    dhat = d / np.maximum(dist, 1e-12)[:, None]
-    cos = np.minimum(np.einsum("ni,ni->n", -n_p, dhat), np.einsum("ni,ni->n", n_m, dhat))
-    valid = clear & ok_p & ok_m & (dist > 1e-6) & (pp[:, 1] > pm[:, 1])
+    # The pads push along the closing axis: cone test of each contact normal against ±y.
+    cos = np.minimum(n_p[:, 1], -n_m[:, 1])
+    valid = clear & ok_p & ok_m & (pp[:, 1] > pm[:, 1] + 1e-6)
     ang = np.arccos(np.clip(cos, -1.0, 1.0))
     with np.errstate(over="ignore", invalid="ignore"):
         mu = np.where(valid & (cos > 1e-9), np.tan(ang), np.inf)

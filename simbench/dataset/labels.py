@@ -7,13 +7,13 @@ For one object mesh, in its own frame:
    nearest the voxel's sample mean, so the points spread evenly over the surface;
 2. **views**: ``n_views`` approach directions spread evenly over the sphere (Fibonacci
    lattice); approach ``a = −view``. A view whose approach leaves the surface
-   (``a·n > 0.5``, the gripper would come from inside) is skipped;
+   (``a·n > 0.1``: the palm would come from inside the surface's tangent plane) is skipped;
 3. **grid** ``A × D``: ``n_angles`` in-plane angles over 180° (the closing axis turns about
    the approach, :func:`simbench.detectors.antipodal_sampling.grasp_rotations`) × depths
    :data:`~simbench.dataset.protocol.LABEL_DEPTHS` (10–40 mm); the grasp centre is the
    grasp point (GraspNet: ``t`` on the surface, the fingertips ``depth`` beyond it);
-4. **width**: the smallest of :data:`~simbench.dataset.protocol.LABEL_WIDTHS` (10–85 mm by
-   5 mm) whose finger slabs start clear of the object on every closing line and that
+4. **width**: the smallest of :data:`~simbench.dataset.protocol.LABEL_WIDTHS` (10–80 mm by
+   10 mm, as GraspNet, and 85 mm) whose finger slabs start clear of the object on every closing line and that
    encloses some of it — so neither empty nor colliding there;
 5. **force closure** (:mod:`simbench.dataset.force_closure`): the label μ is the lowest of
    0.1, 0.2, …, 1.0 at which the grasp is antipodal; grasps antipodal at none are dropped;
@@ -55,15 +55,15 @@ __all__ = ["LabelParams", "ObjectLabels", "fibonacci_sphere", "grasp_points", "l
            "label_rows", "load_or_label"]
 
 FloatArray = NDArray[np.float64]
-LABEL_VERSION = 1
+LABEL_VERSION = 2
 
 
 @dataclass(frozen=True)
 class LabelParams:
-    voxel: float = 0.010
-    n_views: int = 60      # GraspNet uses 300; 60 keeps an object under ~10 s on one core
+    voxel: float = 0.015
+    n_views: int = 24      # GraspNet uses 300; see docs/dataset.md for the cost
     n_angles: int = 12
-    max_approach_normal: float = 0.5
+    max_approach_normal: float = 0.1
     chunk: int = 12000
 
     def key(self) -> str:
@@ -171,7 +171,12 @@ def label_object(vertices: FloatArray, faces: NDArray[np.integer],
         cp, cr = np.tile(cp, D), np.tile(cr, D)
         cd = np.repeat(np.arange(D), n)
         depth = LABEL_DEPTHS[cd]
-        width = min_clear_width(prof, LABEL_WIDTHS, g.finger_thickness)
+        # Only grasps with some crossing inside the stroke can enclose anything.
+        near = np.any((np.abs(prof.y) < g.max_opening / 2) & prof.mask[..., None], axis=(1, 2))
+        width = np.full(len(near), np.nan)
+        sel = np.flatnonzero(near)
+        width[sel] = min_clear_width(LineProfile(prof.xz[sel], prof.mask[sel], prof.y[sel], prof.n[sel]),
+                                     LABEL_WIDTHS, g.finger_thickness)
         ok = np.isfinite(width)
         if not ok.any():
             continue

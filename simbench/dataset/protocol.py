@@ -39,7 +39,7 @@ AP_GEOMETRY = GripperGeometry(
     finger_width=0.020, finger_length=0.060, palm_length=0.020, palm_width=0.105,
     palm_thickness=0.020, include_camera=False, clearance=0.0)
 LABEL_DEPTHS = np.array([0.01, 0.02, 0.03, 0.04])           # GraspNet's D
-LABEL_WIDTHS = np.round(np.arange(0.010, 0.0851, 0.005), 3)  # width search (m)
+LABEL_WIDTHS = np.array([0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.085])  # width search (m)
 SAMPLE_SPACING = 0.003
 TABLE_MARGIN = 0.0   # collision_free adds its own 3 mm
 
