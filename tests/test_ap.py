@@ -88,9 +88,9 @@ def test_ground_truth_labels_score_high_and_random_near_zero(tiny: Path) -> None
 
 def test_eval_ap_cli(tiny: Path) -> None:
     r = subprocess.run([sys.executable, "-m", "simbench.cli", "eval-ap", "--detector", "labels,random",
-                        "--data", str(tiny), "--split", "all"], capture_output=True, text=True, timeout=300)
+                        "--data", str(tiny), "--split", "all"], check=False, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "Track general" in r.stdout and "Methods" in r.stdout
     bad = subprocess.run([sys.executable, "-m", "simbench.cli", "eval-ap", "--detector", "nope",
-                          "--data", str(tiny)], capture_output=True, text=True, timeout=120)
+                          "--data", str(tiny)], check=False, capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "unknown detector" in bad.stderr

@@ -75,7 +75,8 @@ def test_sphere_chord_needs_more_friction_off_centre():
     # Grasp points on the top; lines 0.0075-0.0175 m below them. Through the centre vs 2 cm off.
     mu = force_closure_mu(mesh, np.stack([R, R]), [[0, 0, 0.0125], [0, 0.02, 0.0125]],
                           [0.07, 0.07], [0.02, 0.02], PAD, FT)
-    assert mu[0] < 0.1 < 0.5 < mu[1]
+    assert mu[0] < 0.1
+    assert mu[1] > 0.5
 
 
 def test_line_hits_are_sorted_crossings_with_outward_normals():

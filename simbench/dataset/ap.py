@@ -74,13 +74,17 @@ def select_grasps(rows_world: FloatArray, owner: NDArray[np.int64], top_k: int =
 
 
 def evaluate_grasps(geo: SceneGeometry, grasps: GraspSet, world_T_cam: FloatArray,
-                    top_k: int = 50, per_object: int = 10,
-                    mus: FloatArray = AP_MUS) -> tuple[NDArray[np.bool_], dict[str, int]]:
-    """(k, len(mus)) success of the taken grasps (k ≤ top_k) and failure counts."""
+                    top_k: int = 50, per_object: int = 10, mus: FloatArray = AP_MUS,
+                    width_margin: float = 0.0) -> tuple[NDArray[np.bool_], dict[str, int]]:
+    """(k, len(mus)) success of the taken grasps (k ≤ top_k) and failure counts.
+
+    ``width_margin`` is added to every width before clipping (0 = GraspNet: the width is the
+    opening the fingers start from).
+    """
     a = np.array(grasps.array, dtype=np.float64)
     if len(a) == 0:
         return np.zeros((0, len(mus)), dtype=bool), {"taken": 0, "collision": 0, "empty": 0, "no_fc": 0}
-    a[:, 1] = np.clip(a[:, 1], 0.0, AP_GEOMETRY.max_opening)
+    a[:, 1] = np.clip(a[:, 1] + width_margin, 0.0, AP_GEOMETRY.max_opening)
     world = grasps.to_world(world_T_cam)
     rows = a.copy()
     rows[:, 4:13] = world[:, :3, :3].reshape(-1, 9)
@@ -101,7 +105,7 @@ def evaluate_grasps(geo: SceneGeometry, grasps: GraspSet, world_T_cam: FloatArra
         mu[sel] = force_closure_mu(geo.meshes[o], Ro, to, rows[sel, 1], rows[sel, 3],
                                    AP_GEOMETRY.pad_length, AP_GEOMETRY.finger_thickness)
     success = mu[:, None] <= np.asarray(mus)[None] + 1e-9
-    stats = {"taken": int(len(rows)), "collision": int((~free).sum()),
+    stats = {"taken": len(rows), "collision": int((~free).sum()),
              "empty": int((free & ~full).sum()), "no_fc": int((full & ~np.isfinite(mu)).sum())}
     return success, stats
 
@@ -180,7 +184,7 @@ def _observation(view: dict[str, Any], meta: dict[str, Any], assets: Any, privil
 def evaluate_dataset(detector: str, root: Path, split: str = "test", tracks: tuple[str, ...] | None = None,
                      max_scenes: int | None = None, max_views: int | None = None,
                      top_k: int = 50, per_object: int = 10, detect_timeout: float | None = None,
-                     log: Any = None) -> list[TrackAP]:
+                     width_margin: float = 0.0, log: Any = None) -> list[TrackAP]:
     """AP of ``detector`` on the ``split`` scenes of the dataset in ``root``, per track."""
     from simbench.config import load_suite, stable_seed
 
@@ -222,7 +226,8 @@ def evaluate_dataset(detector: str, root: Path, split: str = "test", tracks: tup
                     grasps = call.grasps if not call.error else GraspSet.empty()
                     res.errors += int(bool(call.error))
                 res.detect_s += time.perf_counter() - t0
-                success, stats = evaluate_grasps(geo, grasps, view["world_T_cam"], top_k, per_object)
+                success, stats = evaluate_grasps(geo, grasps, view["world_T_cam"], top_k, per_object,
+                                                 width_margin=width_margin)
                 res.curves.append(precision_curve(success, top_k))
                 for k, n in stats.items():
                     res.stats[k] = res.stats.get(k, 0) + n

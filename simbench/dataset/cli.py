@@ -71,7 +71,8 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
             results += evaluate_dataset(name, root, split=args.split, tracks=tracks,
                                         max_scenes=args.max_scenes, max_views=args.max_views,
                                         top_k=args.top_k, per_object=args.per_object,
-                                        detect_timeout=args.detect_timeout or None, log=log)
+                                        detect_timeout=args.detect_timeout or None,
+                                        width_margin=args.width_margin, log=log)
         except UnknownDetectorError as exc:
             return _usage(str(exc))
         except KeyError as exc:
@@ -126,6 +127,9 @@ def add_dataset_commands(sub: Any) -> None:
                    help="most grasps per object among the top k (default 10, GraspNet; 0 = no cap)")
     p.add_argument("--detect-timeout", type=float, default=60.0,
                    help="seconds per detect() call (default 60; 0 = no limit)")
+    p.add_argument("--width-margin", type=float, default=0.0,
+                   help="metres added to every predicted width (default 0, GraspNet: the width is the "
+                        "finger opening; 0.02 = the simbench executor's pre-shape)")
     p.add_argument("--out", default=None, help="also write the numbers as JSON here")
     p.add_argument("--verbose", action="store_true", help="per-scene progress on stderr")
     p.set_defaults(func=cmd_eval_ap)

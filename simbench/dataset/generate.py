@@ -62,7 +62,7 @@ class GenerateConfig:
 def default_split(scenes: Sequence[int], test_fraction: float = 0.2) -> dict[str, list[int]]:
     """Disjoint split by scene index: the last ``test_fraction`` (≥ 1 scene) are test."""
     s = sorted(int(x) for x in scenes)
-    n_test = max(1, int(round(test_fraction * len(s)))) if len(s) > 1 else 0
+    n_test = max(1, round(test_fraction * len(s))) if len(s) > 1 else 0
     return {"train": s[: len(s) - n_test], "test": s[len(s) - n_test:]}
 
 
@@ -101,9 +101,9 @@ def _prepare(cfg: GenerateConfig, out: Path) -> Path:
 
 
 def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, out: str) -> dict[str, Any]:
-    import simbench  # noqa: F401 - sets MUJOCO_GL before mujoco loads
     import mujoco
 
+    import simbench  # noqa: F401 - sets MUJOCO_GL before mujoco loads
     from simbench.config import load_suite, stable_seed
     from simbench.dataset.protocol import mesh_key
     from simbench.dataset.scene_labels import in_view, scene_labels
@@ -145,7 +145,7 @@ def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, ou
         atomic_npy(sdir / "labels.npy", labels)
         atomic_json(meta_file, {
             "suite": suite.name, "track": track, "scene": scene, "seed": cfg.seed, "trial": 0,
-            "table_height": info.table_height, "n_labels": int(len(labels)), **counts,
+            "table_height": info.table_height, "n_labels": len(labels), **counts,
             "objects": [{"index": o.index, "name": o.name, "family": o.family,
                          "material": o.material, "mesh_hash": mesh_key(*meshes[o.index]),
                          "pose": poses[o.index].tolist(),
@@ -175,7 +175,7 @@ def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, ou
     render_s = time.perf_counter() - t2
     return {"track": track, "scene": scene, "views": len(todo), "skipped": False,
             "settle_s": settle_s, "label_s": label_s, "render_s": render_s,
-            "n_labels": int(len(labels))}
+            "n_labels": len(labels)}
 
 
 def _pose(data: Any, body: int) -> np.ndarray:

@@ -27,7 +27,11 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from simbench.dataset.raycast import PreparedMesh, prepare_mesh
-from simbench.gripper_model import GripperGeometry, collision_free, points_between_fingers
+from simbench.gripper_model import (
+    GripperGeometry,
+    collision_free,
+    points_between_fingers,
+)
 
 __all__ = ["AP_GEOMETRY", "LABEL_DEPTHS", "LABEL_WIDTHS", "SAMPLE_SPACING", "SceneGeometry",
            "mesh_key", "object_samples", "transform"]

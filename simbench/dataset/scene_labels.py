@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.dataset.labels import LabelParams, load_or_label, label_rows
+from simbench.dataset.labels import LabelParams, label_rows, load_or_label
 from simbench.dataset.protocol import SceneGeometry
 from simbench.grasps import GRASP_COLUMNS, pose_matrix
 
@@ -31,13 +31,14 @@ def rows_to_poses(rows: FloatArray) -> FloatArray:
 
 
 def scene_labels(meshes: Sequence[tuple[FloatArray, NDArray[np.integer]]], poses: FloatArray,
-                 table_height: float, cache: Path | None, params: LabelParams = LabelParams(),
+                 table_height: float, cache: Path | None, params: LabelParams | None = None,
                  chunk: int = 20000) -> tuple[FloatArray, SceneGeometry, dict[str, int]]:
     """World-frame labels of a laid-out scene, the scene geometry, and filter counts.
 
     ``meshes[i]`` is object ``i``'s visual mesh (object frame), ``poses[i]`` its
     world_T_object; ``object_id`` of a row is ``i``.
     """
+    params = params or LabelParams()
     ids = np.arange(len(meshes), dtype=np.int64)
     geo = SceneGeometry.build(list(meshes), poses, ids, table_height)
     parts = []
@@ -52,7 +53,7 @@ def scene_labels(meshes: Sequence[tuple[FloatArray, NDArray[np.integer]]], poses
         ok = geo.collision_free(P, r[:, 1], r[:, 3])
         ok[ok] = geo.non_empty(P[ok], r[ok, 1], r[ok, 3])
         keep[s:s + chunk] = ok
-    counts = {"object_labels": int(len(rows)), "scene_labels": int(keep.sum())}
+    counts = {"object_labels": len(rows), "scene_labels": int(keep.sum())}
     return rows[keep], geo, counts
 
 

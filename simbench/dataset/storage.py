@@ -32,8 +32,18 @@ from numpy.typing import NDArray
 
 from simbench.grasps import GraspSet
 
-__all__ = ["DEPTH_UNIT", "FORMAT_VERSION", "atomic_json", "decode_depth", "encode_depth",
-           "read_view", "scene_dir", "view_path", "write_view", "view_labels"]
+__all__ = [
+    "DEPTH_UNIT",
+    "FORMAT_VERSION",
+    "atomic_json",
+    "decode_depth",
+    "encode_depth",
+    "read_view",
+    "scene_dir",
+    "view_labels",
+    "view_path",
+    "write_view",
+]
 
 DEPTH_UNIT = 1e-4           # metres per uint16 step
 FORMAT_VERSION = 1
