@@ -48,6 +48,29 @@ class ShuffledAntipodal(AntipodalDetector):
         return GraspSet.from_array(arr)
 
 
+class InvertedAntipodal(AntipodalDetector):
+    """``antipodal`` ranking its grasps worst first (score 1 - score)."""
+
+    name = "antipodal_inverted"
+
+    def detect(self, obs):
+        arr = super().detect(obs).array.copy()
+        arr[:, 0] = 1.0 - arr[:, 0]
+        return GraspSet.from_array(arr)
+
+
+class OffsetAntipodal(AntipodalDetector):
+    """``antipodal`` with a 1.5 cm error along each grasp's closing axis (a calibration bug)."""
+
+    name = "antipodal_offset"
+
+    def detect(self, obs):
+        arr = super().detect(obs).array.copy()
+        closing = arr[:, 4:13].reshape(-1, 3, 3)[:, :, 1]  # R's y column, camera frame
+        arr[:, 13:16] += 0.015 * closing
+        return GraspSet.from_array(arr)
+
+
 class AboveDetector(Detector):
     """The README's top-down grasp aimed 12 cm above the object: it closes on air."""
 
