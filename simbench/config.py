@@ -91,6 +91,7 @@ class WorkspaceConfig:
     settle_time: float = 2.0  # simulated seconds allowed for a layout to come to rest
     rest_speed: float = 0.01  # m/s: an object is at rest below this speed
     max_redrops: int = 4
+    upright_fraction: float = 0.6  # drops released standing (random yaw); the rest in any orientation
 
     def contains(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Whether points (…,2) lie inside the workspace shrunk by ``margin``."""

@@ -122,3 +122,32 @@ class _no_raise:
 
     def __exit__(self, *exc):
         return False
+
+
+class AirGrasp(Detector):
+    """Always grasps empty air 15 cm above the workspace centre: every attempt is 'missed'."""
+
+    name = "air"
+
+    def detect(self, obs):
+        cam_T_world = np.linalg.inv(obs.world_T_cam)
+        t = cam_T_world[:3, :3] @ np.array([0.5, 0.0, 0.15]) + cam_T_world[:3, 3]
+        down = cam_T_world[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        side = cam_T_world[:3, :3] @ np.array([0.0, 1.0, 0.0])
+        R = np.stack([down, side, np.cross(down, side)], axis=1)
+        return GraspSet.from_components(scores=[1.0], widths=[0.05], R=R[None], t=t[None])
+
+
+def test_vgn_preset_stops_after_two_consecutive_failures(tmp_path):
+    from simbench.config import load_suite
+
+    suite = load_suite("vgn_pile")
+    assert suite.protocol.consecutive_failures == 2 and suite.track("general").objects == (5,)
+    out = tmp_path / "run"
+    rc = main(["run", "--detector", f"{__name__}:AirGrasp", "--suite", "vgn_pile", "--track", "general",
+               "--scenes", "1", "--trials", "1", "--workers", "1", "--out", str(out)])
+    assert rc == 0
+    att = pd.read_parquet(out / "attempts.parquet")
+    eps = pd.read_parquet(out / "episodes.parquet")
+    assert list(att.outcome) == ["missed", "missed"]
+    assert eps.end_reason.iloc[0] == "consecutive_failures" and eps.attempts.iloc[0] == 2

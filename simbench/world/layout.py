@@ -2,8 +2,8 @@
 
 A trial's layout is a pure function of (suite, track, scene, trial, seed): the caller passes
 a Generator seeded from those. Objects are dropped in random order at random positions and
-orientations (60 % upright with a random yaw, 40 % uniformly random, so cups and bottles also
-lie on their sides), each released just above whatever it overlaps so that nothing starts
+orientations (``workspace.upright_fraction`` upright with a random yaw — 60 % by default —
+the rest uniformly random, so cups and bottles also lie on their sides), each released just above whatever it overlaps so that nothing starts
 interpenetrating. Physics runs until every object is at rest; objects that come to rest
 outside the workspace (rolled off, bounced out) or wedged more than 2 mm into another object
 (a glass fallen into a glass) are dropped again.
@@ -20,7 +20,6 @@ from simbench.config import WorkspaceConfig
 from simbench.world import robot
 from simbench.world.scene import SceneModel
 
-UPRIGHT_PROBABILITY = 0.6
 SETTLE_CHUNK_S = 0.05  # check rest every 50 ms of simulated time
 MIN_SETTLE_S = 0.3  # objects must be watched long enough to be sure they stopped
 MAX_PENETRATION = 0.002  # m: deeper object contacts at rest make the upper object drop again
@@ -48,8 +47,8 @@ def reset_robot(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     robot.set_finger_qpos(model, data, robot.GRIPPER_MAX_OPENING)
 
 
-def _random_quat(rng: np.random.Generator, upright: bool = False) -> np.ndarray:
-    if upright or rng.random() < UPRIGHT_PROBABILITY:
+def _random_quat(rng: np.random.Generator, upright_fraction: float, upright: bool = False) -> np.ndarray:
+    if upright or rng.random() < upright_fraction:
         yaw = rng.uniform(-np.pi, np.pi)
         return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
     q = rng.normal(size=4)
@@ -79,7 +78,7 @@ def drop_object(scene: SceneModel, data: mujoco.MjData, index: int, rng: np.rand
     """
     info = scene.info
     verts = scene.assets[index].visual.vertices
-    quat = _random_quat(rng, upright)
+    quat = _random_quat(rng, workspace.upright_fraction, upright)
     centre_off, zmin, zmax, radius = _rotated_extent(verts, quat)
     half = np.maximum(np.asarray(workspace.size) / 2 - radius, 0.02)
     best: tuple[float, np.ndarray] | None = None
