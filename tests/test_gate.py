@@ -14,7 +14,7 @@ import json
 
 import numpy as np
 import pytest
-from runner_helpers import reference_run, run, tiny_config, write_suite
+from runner_helpers import run, tiny_config, write_suite
 from scipy.stats import hypergeom
 
 from simbench.cli import main
@@ -185,11 +185,15 @@ def test_false_alarm_rate_of_the_test_is_at_most_alpha():
 
 
 def test_gate_passes_a_rerun_and_fails_a_broken_detector(tmp_path, capsys):
-    ref = reference_run()
+    # The oracle (ground-truth grasps) is the baseline: near 100 % here, so 8 attempts of a
+    # detector that always misses are a significant drop whatever the physics does in detail.
+    suite = write_suite(tmp_path)
+    ref = tmp_path / "oracle"
+    run(tiny_config(suite, detector="oracle"), ref, workers=2)
     assert main(["baseline", str(ref), "--out", str(tmp_path / "b.json")]) == 0
     assert main(["check", str(ref), "--baseline", str(tmp_path / "b.json")]) == 0  # reruns are identical
     broken = tmp_path / "broken"
-    run(tiny_config(write_suite(tmp_path), detector="test_gate:AboveDetector"), broken, workers=2)
+    run(tiny_config(suite, detector="test_gate:AboveDetector"), broken, workers=2)
     capsys.readouterr()
     assert main(["check", str(broken), "--baseline", str(tmp_path / "b.json")]) == 1
     captured = capsys.readouterr()
