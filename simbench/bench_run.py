@@ -32,6 +32,12 @@ class BenchRow:
     wall_s: float  # whole run, less the backend start
     startup_s: float  # ray.init (0 for the local pool)
     cpu_s: float  # CPU time of the workers in episodes
+    workers_up_s: float  # until every worker was ready (process start, imports, detector)
+
+    @property
+    def steady_episodes_per_s(self) -> float:
+        """Episodes/s once the workers are up (what a long run converges to)."""
+        return self.episodes / max(1e-9, self.wall_s - self.workers_up_s)
 
     @property
     def cores(self) -> float:
@@ -69,7 +75,7 @@ def _one(suite_name: str, detector: str, track: str, scenes: int, trials: int, b
     wall = time.perf_counter() - t0 - result.stats.startup_s
     _, eps = tables_without_timings(out)
     return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, result.stats.startup_s,
-                    result.stats.cpu_s), out
+                    result.stats.cpu_s, result.stats.workers_up_s), out
 
 
 def _load() -> str:
@@ -97,13 +103,16 @@ def bench_run(suite: str, detector: str, track: str, scenes: int, trials: int, w
     lines = [(f"simbench bench run — suite {suite}, track {track}, detector {detector}, {scenes} scenes × "
               f"{trials} trials ({rows[0].episodes} episodes, {rows[0].attempts} attempts)"),
              (f"  {'backend':<8}{'workers':>8}{'wall s':>9}{'episodes/s':>12}{'attempts/s':>12}{'speed-up':>10}"
-              f"{'start s':>9}{'CPU s':>8}{'cores':>7}")]
+              f"{'start s':>9}{'up s':>6}{'steady ep/s':>13}{'speed-up':>10}{'CPU s':>8}{'cores':>7}")]
+    steady = rows[0].steady_episodes_per_s
     for r in rows:
         lines.append(f"  {r.backend:<8}{r.workers:>8}{r.wall_s:>9.1f}{r.episodes_per_s:>12.3f}"
                      f"{r.attempts_per_s:>12.3f}{r.episodes_per_s / base:>9.2f}x{r.startup_s:>9.1f}"
+                     f"{r.workers_up_s:>6.1f}{r.steady_episodes_per_s:>13.3f}{r.steady_episodes_per_s / steady:>9.2f}x"
                      f"{r.cpu_s:>8.1f}{r.cores:>7.2f}")
-    lines.append("  (wall s: the whole run less the backend start; start s: ray.init; CPU s: worker CPU time in "
-                 "episodes; cores: CPU s / wall s, W on an idle machine)")
+    lines.append("  (wall s: the whole run less the backend start; start s: ray.init; up s: until every worker "
+                 "was ready; steady: episodes/s after that; CPU s: worker CPU time in episodes; cores: CPU s / "
+                 "wall s, W on an idle machine)")
     lines.append(f"  load average before / after: {load_before} / {_load()} on {os.cpu_count()} CPUs")
     lines.append(f"  tables identical across configurations (less _s columns): {'yes' if same else 'NO'}")
     return "\n".join(lines)

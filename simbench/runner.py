@@ -63,6 +63,7 @@ class RunCallbacks:
 @dataclass
 class RunStats:
     startup_s: float = 0.0  # backend start (Ray's ray.init); worker imports are in the episodes
+    workers_up_s: float = 0.0  # from the backend's start to every worker ready (imports, detector built)
     wall_s: float = 0.0
     worker_deaths: int = 0
     retried: int = 0
@@ -352,6 +353,7 @@ def run_episodes(spec: WorkerSpec, keys: list[EpisodeKey], callbacks: RunCallbac
     sched, tries = Scheduler(keys), Counter[EpisodeKey]()
     slots = [_Slot() for _ in range(workers)]
     idle_deaths = 0
+    t_pool = time.perf_counter()
     try:
         pool.start()
         while len(sched) or any(s.key for s in slots):
@@ -368,6 +370,8 @@ def run_episodes(spec: WorkerSpec, keys: list[EpisodeKey], callbacks: RunCallbac
                 s = slots[i]
                 if kind == "ready":
                     s.ready = True
+                    if not stats.workers_up_s and all(x.ready for x in slots):
+                        stats.workers_up_s = time.perf_counter() - t_pool
                 elif kind == "init_error":
                     raise RunError(f"a worker could not start: {payload}")
                 elif kind == "result" and s.key is not None:
