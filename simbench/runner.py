@@ -23,7 +23,6 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
-import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
@@ -35,7 +34,6 @@ from typing import Any, Protocol
 from simbench.results_store import EpisodeKey
 from simbench.worker import (
     EpisodeResult,
-    EpisodeWorker,
     WorkerSpec,
     thread_env,
     worker_main,
@@ -221,20 +219,13 @@ class LocalPool:
         self._procs.clear()
 
 
-class _RayWorker:
-    """Ray actor body: the same worker as a local process."""
-
-    def __init__(self, spec: WorkerSpec, path: list[str]) -> None:
-        for p in reversed(path):  # plug-in detectors importable from the driver's sys.path
-            if p not in sys.path:
-                sys.path.insert(0, p)
-        self.worker = EpisodeWorker(spec)
-
-    def ready(self) -> int:
-        return os.getpid()
-
-    def run(self, key: EpisodeKey) -> EpisodeResult:
-        return self.worker.run(tuple(key))  # type: ignore[arg-type]
+@dataclass
+class _Slot:
+    ready: bool = False
+    key: EpisodeKey | None = None
+    scene: SceneId | None = None
+    started: float = 0.0
+    watchdog: bool = False
 
 
 def ray_available() -> bool:
@@ -245,96 +236,14 @@ def ray_available() -> bool:
     return True
 
 
-class RayPool:
-    """W Ray actors; ``address`` None starts (and later stops) a local Ray of W CPUs."""
-
-    def __init__(self, spec: WorkerSpec, workers: int, address: str | None = None) -> None:
-        import ray
-
-        self._ray, self.spec, self.workers = ray, spec, workers
-        self._owns = not ray.is_initialized()
-        t0 = time.perf_counter()
-        if self._owns:
-            env = thread_env()
-            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                      "runtime_env": {"env_vars": env}, "configure_logging": False}
-            if address:
-                ray.init(address=address, **kwargs)
-            else:
-                ray.init(num_cpus=workers, **kwargs)
-        self.startup_s = time.perf_counter() - t0
-        self._cls = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(_RayWorker)
-        self._actors: dict[int, Any] = {}
-        self._refs: dict[Any, tuple[int, str]] = {}
-        self._path = [p for p in sys.path if p and os.path.isdir(p)]
-
-    def start(self) -> None:
-        for slot in range(self.workers):
-            self._spawn(slot)
-
-    def _spawn(self, slot: int) -> None:
-        actor = self._cls.remote(self.spec, self._path)
-        self._actors[slot] = actor
-        self._refs[actor.ready.remote()] = (slot, "ready")
-
-    def submit(self, slot: int, key: EpisodeKey) -> None:
-        self._refs[self._actors[slot].run.remote(key)] = (slot, "result")
-
-    def poll(self, timeout: float) -> list[Event]:
-        ray = self._ray
-        if not self._refs:
-            time.sleep(timeout)
-            return []
-        done, _ = ray.wait(list(self._refs), num_returns=1, timeout=timeout)
-        if done:  # collect whatever else is ready too
-            done, _ = ray.wait(list(self._refs), num_returns=len(self._refs), timeout=0)
-        events: list[Event] = []
-        for ref in done:
-            slot, kind = self._refs.pop(ref)
-            try:
-                events.append((slot, kind, ray.get(ref)))
-            except ray.exceptions.RayActorError as exc:
-                creation = "creation task" in str(exc) and kind == "ready"
-                first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-                events.append((slot, "init_error" if creation else "died", f"Ray actor died: {first}"))
-            except ray.exceptions.RayError as exc:
-                events.append((slot, "died", f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"))
-        return events
-
-    def restart(self, slot: int) -> None:
-        self.kill(slot)
-        self._refs = {r: v for r, v in self._refs.items() if v[0] != slot}
-        self._spawn(slot)
-
-    def kill(self, slot: int) -> None:
-        actor = self._actors.get(slot)
-        if actor is not None:
-            self._ray.kill(actor, no_restart=True)
-
-    def close(self) -> None:
-        for slot in list(self._actors):
-            self.kill(slot)
-        self._actors.clear()
-        self._refs.clear()
-        if self._owns:
-            self._ray.shutdown()
-
-
-@dataclass
-class _Slot:
-    ready: bool = False
-    key: EpisodeKey | None = None
-    scene: SceneId | None = None
-    started: float = 0.0
-    watchdog: bool = False
-
-
 def _make_pool(spec: WorkerSpec, backend: str, workers: int, ray_address: str | None) -> _Pool:
     if backend == "local":
         return LocalPool(spec, workers)
     if backend == "ray":
         if not ray_available():
             raise RunError("the ray backend needs Ray: pip install 'simbench[ray]'")
+        from simbench.ray_pool import RayPool
+
         return RayPool(spec, workers, ray_address)
     raise RunError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
 
