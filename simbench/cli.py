@@ -8,7 +8,6 @@ print one line to stderr and exit 2 before anything is written.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
@@ -18,38 +17,13 @@ from simbench.dataset.cli import add_dataset_commands
 EXIT_USAGE = 2
 
 
+from simbench.cli_types import nonneg_float as _nonneg_float
+from simbench.cli_types import nonneg_int as _nonneg_int
+from simbench.cli_types import positive_int as _positive_int
+
+
 class UsageError(Exception):
     """A user mistake reported as one line with exit code 2."""
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text}")
-    return value
 
 
 def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig

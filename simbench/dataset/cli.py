@@ -8,17 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from simbench.cli_types import positive_int as _positive_int
+
 __all__ = ["add_dataset_commands"]
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def _usage(message: str) -> int:
