@@ -56,7 +56,9 @@ def tiny_suite(tmp_path):
 
 
 def test_short_run_writes_run_directory_and_table4(tmp_path, tiny_suite, monkeypatch, capsys):
-    monkeypatch.syspath_prepend(str(EXAMPLES))
+    # As in the README: run from the folder that holds my_detector.py.
+    monkeypatch.chdir(EXAMPLES)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(EXAMPLES))])
     out = tmp_path / "run"
     rc = main(["run", "--detector", "my_detector:TopDownCentre", "--suite", str(tiny_suite),
                "--scenes", "1", "--trials", "1", "--out", str(out)])

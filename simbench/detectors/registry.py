@@ -16,6 +16,8 @@ The resolved class (or factory) is called with ``**kwargs``; the result must sat
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Callable
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any, TypeVar
@@ -101,6 +103,17 @@ def _unknown(spec: str, why: str = "") -> UnknownDetectorError:
         f"unknown detector {spec!r}{reason}; known: {known}; or give 'package.module:Class'")
 
 
+def _add_cwd_to_path() -> None:
+    """Let ``my_detector:Class`` find ``./my_detector.py``, as ``python -m`` would.
+
+    The ``simbench`` console script's ``sys.path[0]`` is its own bin folder, not the
+    working directory. Spawned workers inherit the parent's ``sys.path``.
+    """
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.append(cwd)
+
+
 def _resolve(spec: str) -> Callable[..., Any]:
     _load_builtins()
     if spec in _REGISTRY:
@@ -111,6 +124,7 @@ def _resolve(spec: str) -> Callable[..., Any]:
     module, sep, attr = spec.partition(":")
     if not sep or not module or not attr:
         raise _unknown(spec)
+    _add_cwd_to_path()
     if not _import_optional(module):
         raise _unknown(spec, f"no module {module!r}")
     obj: Any = importlib.import_module(module)
