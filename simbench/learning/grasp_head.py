@@ -1,0 +1,209 @@
+"""GA-Grasp grasp head (seed paper 000, §3.4) and decoding to GraspNet 17-column rows.
+
+Seed §3.4: "we apply the MLP to the sampled seed points to generate two outputs:
+M × C residual features for grasp generation and M × V vectors for view-wise
+graspable landscapes ... the output size is M × (A × D × 2)" (score, width).
+
+What is implemented (simplifications documented):
+
+* **View-wise graspable landscape** (GSNet ApproachNet): a shared MLP
+  ``C_in → C → C + V``; the first C channels are a residual ``r`` added to the
+  seed feature, the last V channels are the landscape logits ``ℓ_v`` (regressed
+  to the GT view graspness with smooth-L1, seed §3.5).
+* **View selection**: training uses the ground-truth view ``v*`` when given;
+  inference ``v̂ = argmax_v ℓ_v`` (GSNet).
+* **Grasp prediction**: instead of GSNet's cylinder grouping + EconomicGrasp's
+  focal representation module, an MLP on ``[f + r] ⊕ E(u_v̂)`` where
+  ``E`` is a linear embedding of the chosen view direction ``u_v̂`` (3 → C).
+  This keeps the head cheap on the CPU; the cylinder-grouped variant is a
+  drop-in replacement of :meth:`GraspHead.grasp_features`.  Output (B, M, A, D, 2):
+  channel 0 a score logit ``s`` (score = σ(s) ∈ [0, 1]), channel 1 the width in
+  decimetres (GSNet convention: target ``10·w``).
+
+Views (GraspNet ``generate_views``): Fibonacci sphere of V points
+``z_i = (2i + 1)/V − 1``, ``x_i = √(1 − z_i²) cos(2π i φ)``,
+``y_i = √(1 − z_i²) sin(2π i φ)``, ``φ = (√5 − 1)/2``.  As in GSNet the view
+point ``u_v`` is where the camera of that view sits; the gripper approaches along
+``a = −u_v``.
+
+Rotation (graspnetAPI ``batch_viewpoint_params_to_matrix(−u, θ)``): with
+``x = a/‖a‖``, ``y = (−a_y, a_x, 0)/‖·‖`` (``(0, 1, 0)`` if ``a ∥ z``), ``z = x × y``,
+``R = [x y z] · R_x(θ)``, ``R_x(θ) = [[1, 0, 0], [0, cos θ, −sin θ], [0, sin θ, cos θ]]``.
+Columns of R are approach, closing and height axes (simbench ``grasps`` layout).
+In-plane angles ``θ_a = a·π/A``, depths ``d_k = 0.01·(k + 1)`` m (GraspNet).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+__all__ = [
+    "GraspHead",
+    "decode_grasps",
+    "fibonacci_views",
+    "grasp_angles",
+    "grasp_depths",
+    "viewpoint_to_matrix",
+]
+
+
+def fibonacci_views(num_views: int, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """(V, 3) unit view points on the Fibonacci sphere (GraspNet ``generate_views``)."""
+    phi = (math.sqrt(5.0) - 1.0) / 2.0
+    i = torch.arange(num_views, dtype=torch.float64)
+    z = (2.0 * i + 1.0) / num_views - 1.0
+    r = torch.sqrt(torch.clamp(1.0 - z * z, min=0.0))
+    x = r * torch.cos(2.0 * math.pi * i * phi)
+    y = r * torch.sin(2.0 * math.pi * i * phi)
+    return torch.stack([x, y, z], dim=1).to(dtype)
+
+
+def grasp_angles(num_angles: int) -> torch.Tensor:
+    """In-plane angles ``θ_a = a·π/A`` (A,)."""
+    return torch.arange(num_angles, dtype=torch.float32) * (math.pi / num_angles)
+
+
+def grasp_depths(num_depths: int) -> torch.Tensor:
+    """Gripper depths ``d_k = 0.01·(k + 1)`` m (D,) (GraspNet: 0.01..0.04)."""
+    return 0.01 * (torch.arange(num_depths, dtype=torch.float32) + 1.0)
+
+
+def viewpoint_to_matrix(approach: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
+    """Rotation matrices (..., 3, 3) from approach vectors (..., 3) and in-plane angles (...).
+
+    ``R = [x y z] R_x(θ)`` with ``x = a/‖a‖``, ``y ⟂ x`` horizontal, ``z = x × y``
+    (graspnetAPI ``batch_viewpoint_params_to_matrix``); ``det R = +1``.
+    """
+    x = approach / approach.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    y = torch.stack([-x[..., 1], x[..., 0], torch.zeros_like(x[..., 0])], dim=-1)
+    yn = y.norm(dim=-1, keepdim=True)
+    fallback = torch.tensor([0.0, 1.0, 0.0], dtype=x.dtype, device=x.device).expand_as(
+        y
+    )
+    y = torch.where(yn > 1e-8, y / yn.clamp_min(1e-12), fallback)
+    z = torch.cross(x, y, dim=-1)
+    R2 = torch.stack([x, y, z], dim=-1)  # columns
+    c, s = torch.cos(angle), torch.sin(angle)
+    one, zero = torch.ones_like(c), torch.zeros_like(c)
+    R1 = torch.stack(
+        [
+            torch.stack([one, zero, zero], -1),
+            torch.stack([zero, c, -s], -1),
+            torch.stack([zero, s, c], -1),
+        ],
+        dim=-2,
+    )
+    return R2 @ R1
+
+
+def _mlp(cin: int, hidden: int, cout: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(cin, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, cout)
+    )
+
+
+class GraspHead(nn.Module):
+    """View landscape + per-(angle, depth) score/width head (seed §3.4).
+
+    ``forward(seed_feats (B, M, C_in), view_idx=None)`` returns ``view_logits``
+    (B, M, V), ``view_idx`` (B, M) (the GT one when given, else the argmax),
+    ``view_dirs`` (B, M, 3) the chosen view points and ``grasp_preds``
+    (B, M, A, D, 2).
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        num_views: int,
+        num_angles: int,
+        num_depths: int,
+        hidden: int | None = None,
+    ) -> None:
+        super().__init__()
+        c = hidden or max(32, in_channels - 3)
+        self.num_views, self.num_angles, self.num_depths = (
+            num_views,
+            num_angles,
+            num_depths,
+        )
+        self.inp = nn.Linear(in_channels, c)
+        # residual C ⊕ V landscape logits (GSNet ApproachNet)
+        self.approach = _mlp(c, c, c + num_views)
+        self.view_embed = nn.Linear(3, c)
+        self.grasp = nn.Sequential(
+            nn.Linear(2 * c, c),
+            nn.ReLU(inplace=True),
+            nn.Linear(c, c),
+            nn.ReLU(inplace=True),
+            nn.Linear(c, num_angles * num_depths * 2),
+        )
+        self.register_buffer("views", fibonacci_views(num_views), persistent=False)
+        self.hidden = c
+
+    def grasp_features(self, f: torch.Tensor, view_dirs: torch.Tensor) -> torch.Tensor:
+        """Per-seed grasp feature ``[f ⊕ E(u_v)]`` (replaces cylinder grouping; see module doc)."""
+        return torch.cat([f, self.view_embed(view_dirs)], dim=-1)
+
+    def forward(
+        self, seed_feats: torch.Tensor, view_idx: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        B, M, _ = seed_feats.shape
+        f = torch.relu(self.inp(seed_feats))
+        a = self.approach(f)
+        res, view_logits = a[..., : self.hidden], a[..., self.hidden :]
+        f = f + res
+        if view_idx is None:
+            view_idx = view_logits.detach().argmax(dim=-1)
+        view_dirs = self.views[view_idx]  # (B, M, 3)
+        g = self.grasp(self.grasp_features(f, view_dirs))
+        preds = g.view(B, M, self.num_angles, self.num_depths, 2)
+        return {
+            "view_logits": view_logits,
+            "view_idx": view_idx,
+            "view_dirs": view_dirs,
+            "grasp_preds": preds,
+        }
+
+
+@torch.no_grad()
+def decode_grasps(
+    out: dict[str, torch.Tensor],
+    max_width: float = 0.085,
+    height: float = 0.02,
+    per_seed: int = 1,
+) -> list[torch.Tensor]:
+    """Decode head outputs into GraspNet 17-column rows, one (M·per_seed, 17) tensor per item.
+
+    For each seed m with chosen view u (approach ``a = −u``) the ``per_seed``
+    best (angle, depth) cells by score are emitted as
+    ``[σ(s), clamp(w/10, 0, max_width), height, d_k, R(a, θ_a) row-major, t = seed xyz, −1]``.
+    """
+    preds = out["grasp_preds"].float()
+    B, M, A, D, _ = preds.shape
+    score = torch.sigmoid(preds[..., 0]).reshape(B, M, A * D)
+    width = (preds[..., 1] / 10.0).clamp(0.0, max_width).reshape(B, M, A * D)
+    k = min(per_seed, A * D)
+    top_s, top_i = torch.topk(score, k, dim=-1)  # (B, M, k)
+    top_w = torch.gather(width, -1, top_i)
+    ai, di = top_i // D, top_i % D
+    angles = grasp_angles(A).to(preds.device)[ai]
+    depths = grasp_depths(D).to(preds.device)[di]
+    approach = -out["view_dirs"].float().unsqueeze(2).expand(B, M, k, 3)
+    R = viewpoint_to_matrix(approach, angles)  # (B, M, k, 3, 3)
+    t = out["seed_xyz"].float().unsqueeze(2).expand(B, M, k, 3)
+    rows = torch.cat(
+        [
+            top_s.unsqueeze(-1),
+            top_w.unsqueeze(-1),
+            torch.full_like(top_s, height).unsqueeze(-1),
+            depths.unsqueeze(-1),
+            R.reshape(B, M, k, 9),
+            t,
+            torch.full_like(top_s, -1.0).unsqueeze(-1),
+        ],
+        dim=-1,
+    )
+    return [rows[b].reshape(M * k, 17) for b in range(B)]
