@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from simbench.dataset.cli import add_dataset_commands
+from simbench.learning.cli import add_learning_commands
 
 EXIT_USAGE = 2
 
@@ -311,6 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("detectors", help="list registered detectors, one line each")
     p.set_defaults(func=cmd_detectors)
     add_dataset_commands(sub)
+    add_learning_commands(sub)
     return parser
 
 

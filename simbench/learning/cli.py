@@ -1,0 +1,99 @@
+"""``simbench train ga_grasp`` (added to the main parser by :func:`add_learning_commands`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from simbench.cli_types import positive_int as _positive_int
+
+__all__ = ["add_learning_commands"]
+
+
+def _usage(message: str) -> int:
+    print(f"simbench: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return v
+
+
+def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
+    """Train (or resume) GA-Grasp on a dataset's train split; see simbench/learning/train.py."""
+    from simbench.learning.ga_grasp_net import GAGraspConfig
+    from simbench.learning.targets import parse_modalities
+    from simbench.learning.train import train
+
+    data = Path(args.data)
+    if not (data / "meta.json").is_file():
+        return _usage(f"{data} is not a simbench dataset (no meta.json)")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        return _usage(f"--out {out} is a file, not a folder")
+    try:
+        modalities = parse_modalities(args.modalities)
+    except ValueError as exc:
+        return _usage(str(exc))
+    cfg = GAGraspConfig(
+        width_multiplier=args.width_multiplier,
+        num_points=args.points,
+        num_seeds=args.seeds,
+    )
+    log = None if args.quiet else (lambda s: print(s, flush=True))
+    try:
+        res = train(
+            data,
+            out,
+            cfg,
+            steps=args.steps,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            seed=args.seed,
+            device=args.device,
+            modalities=modalities,
+            checkpoint_every=args.checkpoint_every,
+            log=log,
+        )
+    except ValueError as exc:
+        return _usage(str(exc))
+    done = res.steps - res.start_step
+    print(
+        f"trained {done} steps ({res.start_step} -> {res.steps}) on {res.device} in {res.wall_s:.1f} s; "
+        f"last loss {res.last.get('loss', float('nan')):.4f}; model in {out / 'model.pt'}"
+    )
+    return 0
+
+
+def add_learning_commands(sub: Any) -> None:
+    """Register ``train ga_grasp`` on the main parser's sub-parsers."""
+    p = sub.add_parser("train", help="train learned detectors: `train ga_grasp` on a simbench dataset")
+    tsub = p.add_subparsers(dest="train_command", required=True, metavar="MODEL", parser_class=type(p))
+    g = tsub.add_parser("ga_grasp", help="train GA-Grasp (seed 000) on a dataset's train split (resumable)")
+    g.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
+    g.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
+    g.add_argument("--steps", type=_positive_int, default=1000, help="total optimiser steps (default 1000)")
+    g.add_argument("--batch-size", type=_positive_int, default=2, help="views per step (default 2)")
+    g.add_argument("--lr", type=_positive_float, default=1e-3, help="initial learning rate, cosine decay (default 1e-3)")
+    g.add_argument("--width-multiplier", type=_positive_float, default=1.0,
+                   help="network channel multiplier (default 1.0 = seed 000's network)")
+    g.add_argument("--points", type=_positive_int, default=20000, help="points sampled per view (default 20000)")
+    g.add_argument("--seeds", type=_positive_int, default=1024, help="FPS seeds M (default 1024)")
+    g.add_argument("--modalities", default="rgb,depth,normal",
+                   help="feature groups kept, comma list of rgb,depth,normal (others zeroed; default all)")
+    g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
+                   help="auto = CUDA if available else CPU (default auto)")
+    g.add_argument("--checkpoint-every", type=_positive_int, default=100,
+                   help="write checkpoint.pt every N steps (default 100; always at the end)")
+    g.add_argument("--quiet", action="store_true", help="no per-step lines")
+    g.set_defaults(func=cmd_train_ga_grasp)

@@ -1,0 +1,313 @@
+"""Network input and training targets of GA-Grasp from one dataset view (issue 6).
+
+Pure functions of arrays (numpy in, torch out); no file access (see
+:mod:`simbench.learning.data` for that).
+
+Input (seed 000 §3.2)
+---------------------
+* The **noisy** depth (``view["depth"]``, metres, 0 = invalid) is back-projected
+  with ``K`` to camera-frame points ``p = z·K⁻¹[u, v, 1]ᵀ`` (OpenCV axes).
+* ``num_points`` points (seed §3.2: 20 000) are sampled uniformly without
+  replacement (with replacement if the view has fewer valid pixels).
+* Point features ``f = RGB/255 ⊕ normal ⊕ xyz`` (9 channels, seed §3.2).  Normals
+  are the dataset's camera-frame normals (computed from the clean depth, see
+  docs/dataset.md); pixels without a normal get 0.
+* Voxelised at ``voxel_size`` = 5 mm (seed §3.2) with per-voxel mean features
+  (:func:`simbench.learning.sparse_tensor.voxelize`).  ``voxel_xyz`` is the mean
+  xyz of a voxel's points, kept separately from the features so that a modality
+  ablation that zeroes the xyz features still has the geometry for FPS/targets.
+* Modality ablations (seed Table 3): a dropped group (``rgb`` = channels 0–2,
+  ``normal`` 3–5, ``depth`` = the xyz channels 6–8) is **zeroed** (the network
+  keeps 9 input channels, so checkpoints stay shape-compatible).  The sparse
+  structure itself always comes from depth.
+
+Targets (the keys :func:`simbench.learning.losses.ga_grasp_loss` reads)
+-----------------------------------------------------------------------
+Labels are the view's GraspNet rows moved to the camera frame
+(:func:`simbench.dataset.storage.view_labels`): ``t`` the grasp centre on the
+object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
+
+* ``graspable`` (N_vox,): a voxel is graspable (1) iff a label centre with
+  score > 0 lies within ``graspable_radius`` (default 1 cm, two voxels; our
+  labels sit on a 15 mm grasp-point grid, docs/dataset.md, so a 1 cm ball around
+  each of them covers the labelled surface without gaps) of the voxel's mean xyz.
+  This stands in for GSNet's point graspness threshold (seed §3.3 only says
+  "graspable points").
+* Per **seed** (computed at forward time, after FPS, by
+  :class:`SeedTargeter`; GSNet ``process_grasp_labels``-style):
+    - the labels whose centre lies within ``seed_radius`` (default 2 cm ≈ the
+      15 mm label grid's half diagonal plus noise margin) of the seed;
+    - each label is binned: **view** ``v`` = the Fibonacci view (the network's
+      V views, in the camera frame as in GSNet) nearest to ``−a`` (the view point
+      sits opposite the approach axis ``a = R[:, 0]``, grasp_head convention);
+      **angle** ``θ`` from ``R = R(a, 0)·R_x(θ)`` (so ``R(a,0)ᵀR = R_x(θ)``),
+      taken mod π (a parallel gripper is symmetric under θ → θ + π) and binned to
+      the nearest of ``θ_k = k·π/A`` (cyclic); **depth** to the nearest of
+      ``d_k = 0.01·(k + 1)`` m (GraspNet, clamped to the grid);
+    - ``view_landscape`` (M, V): for each view the number of distinct (angle,
+      depth) cells holding a positive label, divided by the seed's maximum over
+      views (GSNet normalises view graspness per point to [0, 1]); 0 everywhere
+      for a seed with no label near it;
+    - ``view_idx`` (M,): ``argmax_v`` of the landscape (the GT view the head is
+      conditioned on in training, seed §3.4 / GSNet);
+    - ``grasp_score`` (M, A, D): at that view the highest label score in each
+      (angle, depth) cell, 0 = no label; ``grasp_width`` (M, A, D) the mean width
+      (m) of the labels attaining that score (0 where no label).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from simbench.learning.grasp_head import (
+    fibonacci_views,
+    grasp_depths,
+    viewpoint_to_matrix,
+)
+from simbench.learning.sparse_tensor import voxelize
+
+__all__ = [
+    "MODALITIES",
+    "LabelBins",
+    "SeedTargeter",
+    "backproject",
+    "bin_labels",
+    "build_example",
+    "graspable_voxels",
+    "parse_modalities",
+]
+
+# Feature groups of f = RGB ⊕ normal ⊕ xyz (seed §3.2); "depth" names the xyz group.
+MODALITIES: dict[str, slice] = {
+    "rgb": slice(0, 3),
+    "normal": slice(3, 6),
+    "depth": slice(6, 9),
+}
+
+
+def parse_modalities(text: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """``"rgb,depth"`` → ``("rgb", "depth")`` (canonical order); raises ValueError."""
+    items = [s.strip() for s in text.split(",")] if isinstance(text, str) else list(text)
+    items = [s for s in items if s]
+    bad = [s for s in items if s not in MODALITIES]
+    if bad or not items:
+        raise ValueError(
+            f"--modalities must be a non-empty comma list of {', '.join(MODALITIES)}; got {text!r}"
+        )
+    return tuple(m for m in MODALITIES if m in items)
+
+
+def backproject(
+    depth: NDArray[np.floating], K: NDArray[np.floating]
+) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """Camera-frame points (n, 3) of the valid (> 0, finite) depth pixels and their flat indices."""
+    W = depth.shape[1]
+    flat = np.asarray(depth, dtype=np.float64).reshape(-1)
+    idx = np.flatnonzero(np.isfinite(flat) & (flat > 0))
+    z = flat[idx]
+    v, u = np.divmod(idx, W)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    x = (u - cx) * z / fx
+    y = (v - cy) * z / fy
+    return np.stack([x, y, z], axis=1).astype(np.float32), idx.astype(np.int64)
+
+
+def graspable_voxels(
+    voxel_xyz: NDArray[np.floating],
+    centres: NDArray[np.floating],
+    scores: NDArray[np.floating],
+    radius: float = 0.01,
+) -> NDArray[np.float32]:
+    """1 where a label centre with score > 0 lies within ``radius`` of the voxel, else 0."""
+    pos = np.asarray(centres)[np.asarray(scores) > 0]
+    if len(pos) == 0 or len(voxel_xyz) == 0:
+        return np.zeros(len(voxel_xyz), dtype=np.float32)
+    d, _ = cKDTree(pos).query(np.asarray(voxel_xyz, dtype=np.float64), k=1)
+    return (d <= radius).astype(np.float32)
+
+
+@dataclass
+class LabelBins:
+    """Camera-frame labels reduced to what the per-seed targets need (torch, one view)."""
+
+    centre: torch.Tensor  # (L, 3) float32
+    view: torch.Tensor  # (L,) int64 index into the V Fibonacci views
+    angle: torch.Tensor  # (L,) int64 in [0, A)
+    depth: torch.Tensor  # (L,) int64 in [0, D)
+    score: torch.Tensor  # (L,) float32 in (0, 1]
+    width: torch.Tensor  # (L,) float32 metres
+
+    def to(self, device: torch.device | str) -> LabelBins:
+        return LabelBins(*(getattr(self, f).to(device) for f in self.__dataclass_fields__))
+
+    def __len__(self) -> int:
+        return int(self.centre.shape[0])
+
+
+def bin_labels(
+    rows: NDArray[np.floating], num_views: int, num_angles: int, num_depths: int
+) -> LabelBins:
+    """Bin camera-frame 17-column rows by (view, angle, depth); keeps only score > 0.
+
+    See the module docstring for the binning.
+    """
+    r = np.asarray(rows, dtype=np.float64).reshape(-1, 17)
+    r = r[r[:, 0] > 0]
+    if len(r) == 0:
+        z = torch.zeros(0, dtype=torch.int64)
+        return LabelBins(torch.zeros(0, 3), z, z.clone(), z.clone(), torch.zeros(0), torch.zeros(0))
+    R = torch.from_numpy(r[:, 4:13].reshape(-1, 3, 3))
+    a = R[:, :, 0]
+    views = fibonacci_views(num_views, dtype=torch.float64)
+    view = torch.argmax((-a) @ views.T, dim=1)
+    R0 = viewpoint_to_matrix(a, torch.zeros(len(a), dtype=torch.float64))
+    Rx = R0.transpose(1, 2) @ R  # = R_x(θ)
+    theta = torch.atan2(Rx[:, 2, 1], Rx[:, 1, 1]) % math.pi
+    angle = torch.round(theta / (math.pi / num_angles)).to(torch.int64) % num_angles
+    dgrid = grasp_depths(num_depths).to(torch.float64)
+    depth = torch.argmin((torch.from_numpy(r[:, 3])[:, None] - dgrid[None]).abs(), dim=1)
+    return LabelBins(
+        centre=torch.from_numpy(r[:, 13:16]).float(),
+        view=view,
+        angle=angle,
+        depth=depth,
+        score=torch.from_numpy(r[:, 0]).float().clamp(max=1.0),
+        width=torch.from_numpy(r[:, 1]).float(),
+    )
+
+
+class SeedTargeter:
+    """Per-seed targets for a batch, as the ``label_fn`` of :class:`GAGraspNet`.
+
+    ``SeedTargeter(labels, V, A, D, seed_radius)(seed_xyz (B, M, 3), seed_idx)``
+    returns ``view_landscape`` (B, M, V), ``view_idx`` (B, M), ``grasp_score`` and
+    ``grasp_width`` (B, M, A, D) (module docstring).  ``labels`` is one
+    :class:`LabelBins` per batch item.  Vectorised: one (M, L) distance matrix
+    and a few scatter ops per item.
+    """
+
+    def __init__(
+        self,
+        labels: list[LabelBins],
+        num_views: int,
+        num_angles: int,
+        num_depths: int,
+        seed_radius: float = 0.02,
+    ) -> None:
+        self.labels = labels
+        self.V, self.A, self.D = num_views, num_angles, num_depths
+        self.radius = seed_radius
+
+    def one(self, xyz: torch.Tensor, lb: LabelBins) -> dict[str, torch.Tensor]:
+        """Targets of one item: ``xyz`` (M, 3) seed positions."""
+        M, V, A, D = xyz.shape[0], self.V, self.A, self.D
+        dev = xyz.device
+        land = torch.zeros(M, V, device=dev)
+        score = torch.zeros(M * A * D, device=dev)
+        width = torch.zeros(M * A * D, device=dev)
+        if len(lb) == 0:
+            return {
+                "view_landscape": land,
+                "view_idx": torch.zeros(M, dtype=torch.int64, device=dev),
+                "grasp_score": score.view(M, A, D),
+                "grasp_width": width.view(M, A, D),
+            }
+        lb = lb.to(dev)
+        near = torch.cdist(xyz.float(), lb.centre) <= self.radius  # (M, L)
+        m, l = torch.nonzero(near, as_tuple=True)
+        cell = lb.angle[l] * D + lb.depth[l]  # (P,) in [0, A·D)
+        # Landscape: distinct positive (angle, depth) cells per (seed, view).
+        key = (m * V + lb.view[l]) * (A * D) + cell
+        uk = torch.unique(key)
+        sv = torch.div(uk, A * D, rounding_mode="floor")
+        land.view(-1).index_add_(0, sv, torch.ones(len(sv), device=dev))
+        mx = land.max(dim=1, keepdim=True).values
+        land = torch.where(mx > 0, land / mx.clamp_min(1.0), land)
+        vidx = land.argmax(dim=1)
+        # Score / width at the GT view.
+        at = lb.view[l] == vidx[m]
+        m2, l2, c2 = m[at], l[at], cell[at]
+        flat = m2 * (A * D) + c2
+        s = lb.score[l2]
+        score.scatter_reduce_(0, flat, s, reduce="amax", include_self=True)
+        best = s >= score[flat]
+        wsum = torch.zeros_like(width).index_add_(0, flat[best], lb.width[l2][best])
+        cnt = torch.zeros_like(width).index_add_(0, flat[best], torch.ones_like(s[best]))
+        width = torch.where(cnt > 0, wsum / cnt.clamp_min(1.0), width)
+        return {
+            "view_landscape": land,
+            "view_idx": vidx,
+            "grasp_score": score.view(M, A, D),
+            "grasp_width": width.view(M, A, D),
+        }
+
+    @torch.no_grad()
+    def __call__(
+        self, seed_xyz: torch.Tensor, seed_idx: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        if seed_xyz.shape[0] != len(self.labels):
+            raise ValueError("one LabelBins per batch item expected")
+        per = [self.one(seed_xyz[b], self.labels[b]) for b in range(seed_xyz.shape[0])]
+        return {k: torch.stack([p[k] for p in per]) for k in per[0]}
+
+
+def build_example(
+    view: dict[str, Any],
+    labels_cam: NDArray[np.floating],
+    num_points: int = 20000,
+    voxel_size: float = 0.005,
+    num_views: int = 300,
+    num_angles: int = 12,
+    num_depths: int = 4,
+    modalities: tuple[str, ...] = ("rgb", "depth", "normal"),
+    graspable_radius: float = 0.01,
+    rng: np.random.Generator | None = None,
+) -> dict[str, Any]:
+    """Network input and voxel targets of one view (module docstring).
+
+    Args:
+        view: a decoded view (``simbench.dataset.storage.read_view``): ``depth``
+            (H, W) metres (noisy), ``rgb`` (H, W, 3) uint8, ``normals`` (H, W, 3),
+            ``K`` (3, 3).
+        labels_cam: (L, 17) GraspNet rows in this view's camera frame.
+        rng: point-sampling generator (default seeded 0).
+
+    Returns a dict: ``coords`` (N_vox, 4) int64 (batch column 0), ``feats``
+    (N_vox, 9) float32, ``voxel_xyz`` (N_vox, 3), ``graspable`` (N_vox,) float32,
+    ``labels`` :class:`LabelBins`, ``num_points`` (points actually sampled).
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    pts, pix = backproject(view["depth"], np.asarray(view["K"], dtype=np.float64))
+    if len(pts) == 0:
+        raise ValueError("view has no valid depth pixel")
+    n = int(num_points)
+    sel = rng.choice(len(pts), size=n, replace=len(pts) < n)
+    pts, pix = pts[sel], pix[sel]
+    rgb = np.asarray(view["rgb"]).reshape(-1, 3)[pix].astype(np.float32) / 255.0
+    nrm = np.asarray(view["normals"], dtype=np.float32).reshape(-1, 3)[pix]
+    feats = np.concatenate([rgb, np.nan_to_num(nrm), pts], axis=1)
+    for name, sl in MODALITIES.items():
+        if name not in modalities:
+            feats[:, sl] = 0.0  # Table 3 ablation: the group is zeroed
+    # xyz rides along as 3 extra channels so the voxel mean position survives ablation.
+    x, _ = voxelize(
+        torch.from_numpy(pts), torch.from_numpy(np.concatenate([feats, pts], axis=1)), voxel_size
+    )
+    vfeats, vxyz = x.feats[:, :9].contiguous(), x.feats[:, 9:12].contiguous()
+    lab = np.asarray(labels_cam, dtype=np.float64).reshape(-1, 17)
+    g = graspable_voxels(vxyz.numpy(), lab[:, 13:16], lab[:, 0], graspable_radius)
+    return {
+        "coords": x.coords,
+        "feats": vfeats,
+        "voxel_xyz": vxyz,
+        "graspable": torch.from_numpy(g),
+        "labels": bin_labels(lab, num_views, num_angles, num_depths),
+        "num_points": n,
+    }

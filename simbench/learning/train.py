@@ -1,0 +1,310 @@
+"""Training loop of GA-Grasp on a simbench grasp dataset (issue 6): resumable, logged, CPU/GPU.
+
+``train(data_dir, out_dir, config, steps, batch_size, lr, seed, device)``:
+
+* optimiser Adam, learning rate ``lr`` (default 1e-3) with cosine decay
+  ``lr_t = lr · ½(1 + cos(π (t − 1)/T))`` over the ``T = steps`` of the call
+  (lr 1e-3 + cosine decay is seed 000 §4 as issue 6 quotes it; not re-checked against
+  the paper here; no warm-up).  Resuming with a larger ``steps``
+  re-stretches the remaining schedule to the new T (recorded in the log's lr);
+* deterministic: ``torch.manual_seed(seed)`` before the model is built; the
+  views of step t are a function of ``(seed, t)`` only (epoch-wise permutations
+  of the split, ``numpy.random.default_rng(seed + epoch)``) and so is each
+  item's point sampling, so a resumed run sees the same batches as an
+  uninterrupted one;
+* ``out_dir/train_log.csv``: one row per step ``step, loss, L_gp, L_v, L_a, L_d,
+  L_s, L_w, lr, wall_s, voxels, graspable`` (wall_s = seconds of that step);
+* ``out_dir/checkpoint.pt`` (model, optimiser, step, config, train settings)
+  written atomically (temp file + ``os.replace``) every ``checkpoint_every``
+  steps and at the end; an existing checkpoint is resumed from (its config must
+  match); log rows after the checkpoint's step (from a run killed between
+  checkpoints) are dropped, so the log never holds a step twice;
+* at the end ``out_dir/model.pt`` (weights + config + modalities) and
+  ``out_dir/model_card.md`` with the actual data dir, config, steps, wall time;
+  AP is "not evaluated" (this module does not evaluate).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import platform
+import time
+import zlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from simbench.learning.data import GraspViewDataset, collate
+from simbench.learning.ga_grasp_net import GAGraspConfig, GAGraspNet
+from simbench.learning.losses import LossWeights, ga_grasp_loss
+from simbench.learning.sparse_tensor import SparseTensor
+from simbench.learning.targets import MODALITIES, SeedTargeter
+
+__all__ = [
+    "LOG_FIELDS",
+    "TrainResult",
+    "batch_indices",
+    "config_from_dict",
+    "cosine_lr",
+    "resolve_device",
+    "train",
+]
+
+LOSS_KEYS = ("loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w")
+LOG_FIELDS = ("step", *LOSS_KEYS, "lr", "wall_s", "voxels", "graspable")
+
+
+@dataclasses.dataclass
+class TrainResult:
+    """Summary of a :func:`train` call."""
+
+    out_dir: Path
+    start_step: int  # steps already done when the call began (0 = fresh)
+    steps: int  # final step
+    wall_s: float  # seconds of this call
+    last: dict[str, float]  # last step's log row
+    device: str
+
+
+def resolve_device(device: str = "auto") -> torch.device:
+    """``auto`` → CUDA if available else CPU; ``cuda`` without a GPU raises ValueError."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda requested but CUDA is not available")
+    if device not in ("cpu", "cuda"):
+        raise ValueError(f"--device must be auto, cpu or cuda, got {device!r}")
+    return torch.device(device)
+
+
+def cosine_lr(step: int, total: int, lr: float) -> float:
+    """Learning rate of 1-based ``step`` of ``total``: ``lr·½(1 + cos(π (step−1)/total))``."""
+    return lr * 0.5 * (1.0 + math.cos(math.pi * (step - 1) / max(total, 1)))
+
+
+def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
+    """Dataset indices of 1-based ``step``: consecutive slices of per-epoch permutations."""
+    out = []
+    for k in range((step - 1) * batch_size, step * batch_size):
+        epoch, pos = divmod(k, n)
+        out.append(int(np.random.default_rng(seed + epoch).permutation(n)[pos]))
+    return out
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
+
+
+def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def config_from_dict(d: dict[str, Any]) -> GAGraspConfig:
+    """``GAGraspConfig`` from ``dataclasses.asdict`` output (e.g. ``model.pt["config"]``)."""
+    d = dict(d)
+    for k in ("encoder_channels", "decoder_channels"):
+        if k in d:
+            d[k] = tuple(d[k])
+    return GAGraspConfig(**d)
+
+
+def _model_card(
+    out_dir: Path,
+    data_dir: Path,
+    cfg: GAGraspConfig,
+    settings: dict[str, Any],
+    steps: int,
+    wall_total: float,
+    last: dict[str, float],
+    n_views: int,
+    n_params: int,
+) -> str:
+    cfg_json = json.dumps(dataclasses.asdict(cfg), indent=1)
+    loss_line = ", ".join(f"{k} = {last[k]:.4g}" for k in LOSS_KEYS if k in last)
+    return f"""# GA-Grasp model card (simbench)
+
+Trained by `simbench train ga_grasp` (simbench/learning/train.py). Every number here is
+measured by this run; nothing was evaluated that is not listed.
+
+| field | value |
+|---|---|
+| data | `{data_dir}` (split `train`, {n_views} views) |
+| steps | {steps} (batch size {settings['batch_size']}) |
+| optimiser | Adam, lr {settings['lr']} with cosine decay over the last run's steps |
+| seed | {settings['seed']} |
+| modalities | {','.join(settings['modalities'])} (others zeroed; seed Table 3 ablation) |
+| device | {settings['device']} ({platform.processor() or platform.machine()}) |
+| parameters | {n_params:,} |
+| training wall time | {wall_total:.1f} s (sum over all runs/resumes) |
+| last-step losses | {loss_line} |
+| AP (GraspNet protocol) | not evaluated |
+
+Loss: eq. (1) of seed 000 §3.5, weights {dataclasses.asdict(LossWeights())}
+(simbench/learning/losses.py). Targets: simbench/learning/targets.py (module docstring).
+Per-step losses: `train_log.csv`.
+
+Config (`GAGraspConfig`):
+
+```json
+{cfg_json}
+```
+"""
+
+
+def train(
+    data_dir: str | Path,
+    out_dir: str | Path,
+    config: GAGraspConfig | None = None,
+    steps: int = 1000,
+    batch_size: int = 2,
+    lr: float = 1e-3,
+    seed: int = 0,
+    device: str = "auto",
+    modalities: tuple[str, ...] = tuple(MODALITIES),
+    checkpoint_every: int = 100,
+    seed_radius: float = 0.02,
+    graspable_radius: float = 0.01,
+    log: Callable[[str], None] | None = None,
+) -> TrainResult:
+    """Train (or resume) GA-Grasp; see the module docstring for the files written.
+
+    Raises ValueError on a bad dataset, a checkpoint whose config differs, or a
+    checkpoint already past ``steps``.
+    """
+    t_call = time.perf_counter()
+    data_dir, out = Path(data_dir), Path(out_dir)
+    cfg = config or GAGraspConfig()
+    if steps < 1 or batch_size < 1 or checkpoint_every < 1:
+        raise ValueError("steps, batch size and checkpoint interval must be positive")
+    dev = resolve_device(device)
+    ds = GraspViewDataset(data_dir, "train", cfg, modalities, seed, graspable_radius)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path, log_path = out / "checkpoint.pt", out / "train_log.csv"
+
+    torch.manual_seed(seed)
+    np.random.seed(seed % (2**32))
+    model = GAGraspNet(cfg).to(dev)
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    start, wall_prev = 0, 0.0
+    if ckpt_path.is_file():
+        ck = torch.load(ckpt_path, map_location=dev, weights_only=False)
+        if ck["config"] != dataclasses.asdict(cfg):
+            raise ValueError(
+                f"{ckpt_path} was trained with a different config; use another --out "
+                "or the same options"
+            )
+        if tuple(ck["settings"]["modalities"]) != tuple(modalities):
+            raise ValueError(f"{ckpt_path} was trained with modalities {ck['settings']['modalities']}")
+        if ck["step"] > steps:
+            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
+        if log:
+            log(f"resuming from {ckpt_path} at step {start}")
+    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
+    settings = {
+        "batch_size": batch_size,
+        "lr": lr,
+        "seed": seed,
+        "modalities": list(modalities),
+        "device": str(dev),
+        "seed_radius": seed_radius,
+        "graspable_radius": graspable_radius,
+        "data_dir": str(data_dir),
+    }
+
+    def save_ckpt(step: int, wall: float) -> None:
+        _atomic_save(
+            {
+                "model": model.state_dict(),
+                "optimizer": opt.state_dict(),
+                "step": step,
+                "config": dataclasses.asdict(cfg),
+                "settings": settings,
+                "wall_s": wall,
+            },
+            ckpt_path,
+        )
+        _write_log(log_path, rows)
+
+    model.train()
+    wall_run = 0.0
+    last: dict[str, float] = {}
+    step = start
+    for step in range(start + 1, steps + 1):
+        t0 = time.perf_counter()
+        cur_lr = cosine_lr(step, steps, lr)
+        for g in opt.param_groups:
+            g["lr"] = cur_lr
+        idx = batch_indices(step, batch_size, len(ds), seed)
+        items = [
+            ds.get(i, zlib.crc32(f"{seed}:{step}:{j}".encode())) for j, i in enumerate(idx)
+        ]
+        b = collate(items)
+        x = SparseTensor(b["x"].coords.to(dev), b["x"].feats.to(dev), 1)
+        graspable = b["graspable"].to(dev)
+        targeter = SeedTargeter(
+            b["labels"], cfg.num_views, cfg.num_angles, cfg.num_depths, seed_radius
+        )
+        opt.zero_grad(set_to_none=True)
+        out_net = model(x, graspable=graspable, label_fn=targeter, voxel_xyz=b["voxel_xyz"].to(dev))
+        targets = {"graspable": graspable, **out_net["seed_targets"]}
+        losses = ga_grasp_loss(out_net, targets)
+        if not torch.isfinite(losses["loss"]):
+            raise FloatingPointError(f"non-finite loss at step {step}: {losses}")
+        losses["loss"].backward()
+        opt.step()
+        dt = time.perf_counter() - t0
+        wall_run += dt
+        last = {k: float(losses[k].detach()) for k in LOSS_KEYS}
+        row: dict[str, Any] = {"step": step, **{k: f"{v:.6g}" for k, v in last.items()}}
+        row.update(
+            lr=f"{cur_lr:.6g}",
+            wall_s=f"{dt:.4f}",
+            voxels=len(x),
+            graspable=int(graspable.sum()),
+        )
+        rows.append(row)
+        if log:
+            log(
+                f"step {step}/{steps} loss {last['loss']:.4f} (gp {last['L_gp']:.3f} v {last['L_v']:.4f} "
+                f"a {last['L_a']:.3f} d {last['L_d']:.3f} s {last['L_s']:.3f} w {last['L_w']:.3f}) "
+                f"lr {cur_lr:.2e} {dt:.2f} s"
+            )
+        if step % checkpoint_every == 0 and step < steps:
+            save_ckpt(step, wall_prev + wall_run)
+    wall_total = wall_prev + wall_run
+    if steps > start or not ckpt_path.is_file():
+        save_ckpt(steps, wall_total)
+    if not last and rows:
+        last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
+    _atomic_save(
+        {"model": model.state_dict(), "config": dataclasses.asdict(cfg), "modalities": list(modalities)},
+        out / "model.pt",
+    )
+    (out / "model_card.md").write_text(
+        _model_card(out, data_dir, cfg, settings, steps, wall_total, last, len(ds), model.num_parameters())
+    )
+    return TrainResult(out, start, steps, time.perf_counter() - t_call, last, str(dev))

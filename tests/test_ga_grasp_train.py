@@ -1,0 +1,143 @@
+"""GA-Grasp training pipeline: targets, dataset, `simbench train ga_grasp` (issue 6)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from simbench.cli import main
+from simbench.dataset.storage import read_view, view_labels
+from simbench.learning.data import GraspViewDataset, collate
+from simbench.learning.ga_grasp_net import GAGraspConfig
+from simbench.learning.grasp_head import fibonacci_views, viewpoint_to_matrix
+from simbench.learning.targets import SeedTargeter, bin_labels, build_example
+
+# Coarse labels keep generation at ~2 s on one core (docs/dataset.md: defaults cost minutes).
+GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",
+       "--track", "general", "--workers", "1", "--label-voxel", "0.04", "--label-views", "6",
+       "--label-angles", "4"]
+TRAIN = ["train", "ga_grasp", "--width-multiplier", "0.25", "--points", "2000", "--seeds", "128",
+         "--batch-size", "2", "--device", "cpu", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("ds") / "data"
+    assert main([*GEN, "--out", str(out)]) == 0
+    return out
+
+
+def _view(dataset: Path) -> tuple[dict, np.ndarray]:
+    d = dataset / "general" / "scene_0101"
+    v = read_view(d / "view_0000.npz")
+    return v, view_labels(np.load(d / "labels.npy"), v).array
+
+
+def test_bin_labels_recovers_view_angle_depth() -> None:
+    V, A, D = 300, 12, 4
+    views = fibonacci_views(V, dtype=torch.float64)
+    rows = []
+    for v, a, d, extra in [(17, 5, 2, 0.0), (200, 0, 0, math.pi), (3, 11, 3, 0.01)]:
+        R = viewpoint_to_matrix(-views[v], torch.tensor(a * math.pi / A + extra, dtype=torch.float64))
+        rows.append([0.9, 0.05, 0.02, 0.01 * (d + 1), *R.reshape(-1).tolist(), 0.1, 0.0, 0.5, 0])
+    lb = bin_labels(np.array(rows), V, A, D)
+    assert lb.view.tolist() == [17, 200, 3]
+    assert lb.angle.tolist() == [5, 0, 11]  # θ + π is the same parallel-jaw grasp
+    assert lb.depth.tolist() == [2, 0, 3]
+    # One seed on the labels, one far away.
+    st = SeedTargeter([lb], V, A, D, seed_radius=0.02)(torch.tensor([[[0.1, 0.0, 0.5], [1.0, 1.0, 1.0]]]))
+    assert st["grasp_score"].shape == (1, 2, A, D)
+    assert float(st["view_landscape"][0, 0].max()) == 1.0
+    v0 = int(st["view_idx"][0, 0])
+    assert v0 in (17, 200, 3)
+    assert float(st["grasp_score"][0, 0].max()) == pytest.approx(0.9)
+    assert float(st["grasp_width"][0, 0][st["grasp_score"][0, 0] > 0].min()) == pytest.approx(0.05)
+    assert float(st["grasp_score"][0, 1].abs().sum() + st["view_landscape"][0, 1].abs().sum()) == 0.0
+
+
+def test_targets_from_generated_view(dataset: Path) -> None:
+    v, lab = _view(dataset)
+    assert len(lab) > 0
+    ex = build_example(v, lab, num_points=3000, num_views=300, num_angles=12, num_depths=4)
+    n = len(ex["coords"])
+    assert ex["coords"].shape == (n, 4) and ex["feats"].shape == (n, 9)
+    assert ex["voxel_xyz"].shape == (n, 3) and ex["graspable"].shape == (n,)
+    assert 0 < int(ex["graspable"].sum()) < n
+    assert torch.allclose(ex["feats"][:, 6:9], ex["voxel_xyz"])
+    g = ex["graspable"] > 0
+    seeds = ex["voxel_xyz"][g][:64][None]
+    st = SeedTargeter([ex["labels"]], 300, 12, 4)(seeds)
+    M = seeds.shape[1]
+    assert st["view_landscape"].shape == (1, M, 300)
+    assert st["grasp_score"].shape == st["grasp_width"].shape == (1, M, 12, 4)
+    q = st["grasp_score"]
+    assert float(q.min()) >= 0 and float(q.max()) <= 1
+    pos = q.flatten(2).max(-1).values > 0
+    assert bool(pos.any())  # graspable seeds have labels within the seed radius
+    assert bool((st["grasp_width"][q > 0] > 0).all())
+    assert torch.equal(st["view_idx"][pos], st["view_landscape"].argmax(-1)[pos])
+    # Modality ablation zeroes feature groups but keeps the geometry.
+    ab = build_example(v, lab, num_points=3000, modalities=("depth",))
+    assert float(ab["feats"][:, :6].abs().sum()) == 0.0
+    assert torch.equal(ab["voxel_xyz"], ex["voxel_xyz"])
+
+
+def test_dataset_and_collate(dataset: Path) -> None:
+    ds = GraspViewDataset(dataset, "train", GAGraspConfig(num_points=1500))
+    assert len(ds) == 2
+    b = collate([ds[0], ds[1]])
+    assert sorted(set(b["x"].coords[:, 0].tolist())) == [0, 1]
+    assert len(b["graspable"]) == len(b["x"]) == len(b["voxel_xyz"])
+    assert len(b["labels"]) == 2
+    with pytest.raises(ValueError):
+        GraspViewDataset(dataset, "test")  # 1 scene: everything is train
+
+
+def _log_steps(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_train_cli_resume(dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "policy"
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "3"]) == 0
+    for name in ("train_log.csv", "checkpoint.pt", "model.pt", "model_card.md"):
+        assert (out / name).is_file(), name
+    first = _log_steps(out / "train_log.csv")
+    assert [int(r["step"]) for r in first] == [1, 2, 3]
+    ck = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert ck["step"] == 3 and set(ck) >= {"model", "optimizer", "config", "settings"}
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "5"]) == 0
+    rows = _log_steps(out / "train_log.csv")
+    assert [int(r["step"]) for r in rows] == [1, 2, 3, 4, 5]
+    assert rows[:3] == first  # resumed, not restarted
+    for r in rows:
+        for k in ("loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w", "lr", "wall_s"):
+            assert math.isfinite(float(r[k])), (k, r)
+        assert float(r["L_gp"]) > 0 and float(r["L_s"]) > 0
+    assert torch.load(out / "checkpoint.pt", weights_only=False)["step"] == 5
+    card = (out / "model_card.md").read_text()
+    assert str(dataset) in card and "| steps | 5 " in card and "not evaluated" in card
+    assert "rgb,normal,depth" in card
+    model = torch.load(out / "model.pt", weights_only=False)
+    assert model["config"]["width_multiplier"] == 0.25
+
+
+def test_train_cli_bad_input(dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([*TRAIN, "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"), "--modalities", "rgb,x"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("simbench: error:") for e in err)
+    with pytest.raises(SystemExit) as exc:
+        main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"), "--steps", "0"])
+    assert exc.value.code == 2
+    # Ablation run records its modalities in the card.
+    out = tmp_path / "abl"
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "1",
+                 "--modalities", "depth,normal"]) == 0
+    assert "normal,depth" in (out / "model_card.md").read_text()
