@@ -112,10 +112,14 @@ def test_train_cli_resume(dataset: Path, tmp_path: Path) -> None:
     assert [int(r["step"]) for r in first] == [1, 2, 3]
     ck = torch.load(out / "checkpoint.pt", weights_only=False)
     assert ck["step"] == 3 and set(ck) >= {"model", "optimizer", "config", "settings"}
+    # A run killed after logging step 4 but before its checkpoint: that row must go.
+    with (out / "train_log.csv").open("a") as f:
+        f.write("4,999,0,0,0,0,0,0,0.001,0.1,1,1\n")
     assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "5"]) == 0
     rows = _log_steps(out / "train_log.csv")
     assert [int(r["step"]) for r in rows] == [1, 2, 3, 4, 5]
     assert rows[:3] == first  # resumed, not restarted
+    assert float(rows[3]["loss"]) != 999.0
     for r in rows:
         for k in ("loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w", "lr", "wall_s"):
             assert math.isfinite(float(r[k])), (k, r)

@@ -12,8 +12,9 @@
   of the split, ``numpy.random.default_rng(seed + epoch)``) and so is each
   item's point sampling, so a resumed run sees the same batches as an
   uninterrupted one;
-* ``out_dir/train_log.csv``: one row per step ``step, loss, L_gp, L_v, L_a, L_d,
-  L_s, L_w, lr, wall_s, voxels, graspable`` (wall_s = seconds of that step);
+* ``out_dir/train_log.csv``: one row per step, appended as soon as the step ends:
+  ``step, loss, L_gp, L_v, L_a, L_d, L_s, L_w, lr, wall_s, voxels, graspable``
+  (wall_s = seconds of that step, data loading included);
 * ``out_dir/checkpoint.pt`` (model, optimiser, step, config, train settings)
   written atomically (temp file + ``os.replace``) every ``checkpoint_every``
   steps and at the end; an existing checkpoint is resumed from (its config must
@@ -249,6 +250,7 @@ def train(
         )
         _write_log(log_path, rows)
 
+    _write_log(log_path, rows)  # header + the rows up to the checkpoint (drops later ones)
     model.train()
     wall_run = 0.0
     last: dict[str, float] = {}
@@ -287,6 +289,8 @@ def train(
             graspable=int(graspable.sum()),
         )
         rows.append(row)
+        with log_path.open("a", newline="") as f:  # one row per step, flushed now
+            csv.DictWriter(f, fieldnames=list(LOG_FIELDS)).writerow(row)
         if log:
             log(
                 f"step {step}/{steps} loss {last['loss']:.4f} (gp {last['L_gp']:.3f} v {last['L_v']:.4f} "
