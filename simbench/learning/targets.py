@@ -10,8 +10,8 @@ Input (seed 000 §3.2)
 * ``num_points`` points (seed §3.2: 20 000) are sampled uniformly without
   replacement (with replacement if the view has fewer valid pixels).
 * Point features ``f = RGB/255 ⊕ normal ⊕ xyz`` (9 channels, seed §3.2).  Normals
-  are the dataset's camera-frame normals (computed from the clean depth, see
-  docs/dataset.md); pixels without a normal get 0.
+  are estimated from the noisy depth (``sensing.pointcloud.normals_from_depth``), as the
+  detector will at run time; pixels without a normal get 0.
 * Voxelised at ``voxel_size`` = 5 mm (seed §3.2) with per-voxel mean features
   (:func:`simbench.learning.sparse_tensor.voxelize`).  ``voxel_xyz`` is the mean
   xyz of a voxel's points, kept separately from the features so that a modality
@@ -274,8 +274,7 @@ def build_example(
 
     Args:
         view: a decoded view (``simbench.dataset.storage.read_view``): ``depth``
-            (H, W) metres (noisy), ``rgb`` (H, W, 3) uint8, ``normals`` (H, W, 3),
-            ``K`` (3, 3).
+            (H, W) metres (noisy), ``rgb`` (H, W, 3) uint8, ``K`` (3, 3).
         labels_cam: (L, 17) GraspNet rows in this view's camera frame.
         rng: point-sampling generator (default seeded 0).
 
@@ -291,7 +290,12 @@ def build_example(
     sel = rng.choice(len(pts), size=n, replace=len(pts) < n)
     pts, pix = pts[sel], pix[sel]
     rgb = np.asarray(view["rgb"]).reshape(-1, 3)[pix].astype(np.float32) / 255.0
-    nrm = np.asarray(view["normals"], dtype=np.float32).reshape(-1, 3)[pix]
+    # Normals from the NOISY depth, as a detector can compute them at run time (the
+    # dataset's stored normals come from clean depth: privileged, and a train/test mismatch).
+    from simbench.sensing.pointcloud import normals_from_depth
+
+    nrm_img = normals_from_depth(np.asarray(view["depth"], dtype=np.float32), np.asarray(view["K"], dtype=np.float64))
+    nrm = np.asarray(nrm_img, dtype=np.float32).reshape(-1, 3)[pix]
     feats = np.concatenate([rgb, np.nan_to_num(nrm), pts], axis=1)
     for name, sl in MODALITIES.items():
         if name not in modalities:
