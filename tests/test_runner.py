@@ -47,7 +47,9 @@ def test_workers_1_and_2_give_identical_tables(tmp_path):
     result = run(tiny_config(write_suite(tmp_path)), tmp_path / "w2", workers=2)
     assert result.finished == 4 and not result.failures
     assert len(result.stats.pids) == 2  # both workers played episodes
-    assert result.stats.scene_builds == 2  # each worker built its one scene once
+    # Each worker builds a scene at most once (2 workers x 2 scenes); the schedule is work-
+    # conserving, so an idle worker may take the last trial of the other worker's scene.
+    assert 2 <= result.stats.scene_builds <= 4
     assert_same_tables(ref, tmp_path / "w2")
     att, eps = tables(ref)
     assert list(eps[["scene", "trial"]].itertuples(index=False, name=None)) == [(1, 0), (1, 1), (2, 0), (2, 1)]
