@@ -29,10 +29,9 @@ import numpy as np
 from simbench.config import Suite
 from simbench.control.executor import ExecutorConfig, PickPlaceExecutor, SimulationError
 from simbench.control.ik import IKResult
-from simbench.control.motion import pose
-from simbench.detectors.base import Detector, Observation, Privileged
 from simbench.detector_call import call_detector
-from simbench.grasps import GraspSet, flip_about_approach, grasp_to_tcp
+from simbench.detectors.base import Detector, Observation, Privileged
+from simbench.grasps import GraspSet, flip_about_approach, grasp_to_tcp, pose_matrix
 from simbench.judge import in_bin, judge_attempt, out_of_workspace
 from simbench.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.sensing.camera import RGBDCamera, RGBDFrame
@@ -108,7 +107,7 @@ def observe(rt: SceneRuntime, rng: np.random.Generator, state: _State,
     if privileged:
         info = rt.scene.info
         ids = np.flatnonzero(state.active)
-        poses = np.stack([pose(rt.data.xmat[info.body_ids[i]].reshape(3, 3), rt.data.xpos[info.body_ids[i]])
+        poses = np.stack([pose_matrix(rt.data.xmat[info.body_ids[i]].reshape(3, 3), rt.data.xpos[info.body_ids[i]])
                           for i in ids]) if len(ids) else np.zeros((0, 4, 4))
         priv = Privileged(
             clean_depth=frame.depth, segmentation=frame.segmentation, object_ids=ids.astype(np.int64),
@@ -138,7 +137,7 @@ def select_grasp(rt: SceneRuntime, grasps: GraspSet, world_T_cam: np.ndarray
         tcps = [grasp_to_tcp(o, grasps.depths[row], robot.PAD_LENGTH) for o in options]
         tcps.sort(key=lambda T: _wrist_turn(T, ex.home_tcp))
         for tcp in tcps:
-            pre = pose(tcp[:3, :3], tcp[:3, 3] - ex.config.pregrasp_distance * tcp[:3, 2])
+            pre = pose_matrix(tcp[:3, :3], tcp[:3, 3] - ex.config.pregrasp_distance * tcp[:3, 2])
             r_pre = ex.ik.solve(pre, robot.HOME_QPOS)
             if not r_pre.converged:
                 continue

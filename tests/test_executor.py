@@ -22,9 +22,9 @@ from simbench.control.motion import (
     MIN_JERK_PEAK,
     Segment,
     SpeedLimits,
-    pose,
     translate_then_rotate,
 )
+from simbench.grasps import pose_matrix
 from simbench.judge import in_bin, judge_attempt
 from simbench.world import robot
 
@@ -102,7 +102,7 @@ def _attempt(rig, grasp: np.ndarray, width: float):
     model, data, ex, bodies = rig
     _reset(model, data, ex)
     before = data.xpos[bodies].copy()
-    pre = pose(grasp[:3, :3], grasp[:3, 3] - ex.config.pregrasp_distance * grasp[:3, 2])
+    pre = pose_matrix(grasp[:3, :3], grasp[:3, 3] - ex.config.pregrasp_distance * grasp[:3, 2])
     r_pre = ex.ik.solve(pre, robot.HOME_QPOS)
     reachable = r_pre.converged and ex.ik.solve(grasp, r_pre.q).converged
     was = in_bin(before, BIN)
@@ -124,7 +124,7 @@ def _grasp(name: str, tilt_deg: float = 0.0) -> np.ndarray:
         R, z = R_DOWN @ _rot("z", -30), 2 * size[2] - 0.02
     else:
         R, z = R_DOWN, 2 * (size[2] if name != "cylinder" else size[1]) - 0.02
-    return pose(R @ _rot("y", tilt_deg), np.array([p[0], p[1], z]))
+    return pose_matrix(R @ _rot("y", tilt_deg), np.array([p[0], p[1], z]))
 
 
 @pytest.mark.parametrize("name,tilt", [("box", 0), ("box", 25), ("cylinder", 0), ("cylinder", 25),
@@ -186,13 +186,13 @@ def test_divergence_raises_simulation_error(rig) -> None:
 
 def test_ik_reachability(rig) -> None:
     ex = rig[2]
-    far = pose(R_DOWN, np.array([1.5, 0.0, 0.10]))
+    far = pose_matrix(R_DOWN, np.array([1.5, 0.0, 0.10]))
     assert not ex.ik.solve(far, robot.HOME_QPOS).converged
     r = ex.ik.solve(_grasp("box"), robot.HOME_QPOS)
     assert r.converged and r.position_error < 0.002
     np.testing.assert_allclose(ex.ik.tcp_pose(r.q), _grasp("box"), atol=3e-3)
     # Below the table: the IK keeps the hand above it (clearance limit), so it cannot converge.
-    low = ex.ik.solve(pose(R_DOWN, np.array([0.5, 0.0, -0.03])), robot.HOME_QPOS)
+    low = ex.ik.solve(pose_matrix(R_DOWN, np.array([0.5, 0.0, -0.03])), robot.HOME_QPOS)
     fingertip_z = ex.ik.tcp_pose(low.q)[2, 3] - robot.PAD_LENGTH / 2
     assert not low.converged and fingertip_z > -0.001
 
@@ -204,9 +204,9 @@ def test_home_pose_matches_robot_model(rig) -> None:
 
 
 def test_translate_then_rotate_sequence() -> None:
-    start = pose(R_DOWN, np.array([0.435, 0.0, 0.415]))
-    grasp = pose(R_DOWN @ _rot("z", 60) @ _rot("y", 25), np.array([0.55, -0.1, 0.05]))
-    pre = pose(grasp[:3, :3], grasp[:3, 3] - 0.10 * grasp[:3, 2])
+    start = pose_matrix(R_DOWN, np.array([0.435, 0.0, 0.415]))
+    grasp = pose_matrix(R_DOWN @ _rot("z", 60) @ _rot("y", 25), np.array([0.55, -0.1, 0.05]))
+    pre = pose_matrix(grasp[:3, :3], grasp[:3, 3] - 0.10 * grasp[:3, 2])
     limits = SpeedLimits()
     translate, rotate, advance = translate_then_rotate(start, pre, grasp, limits)
     assert [s.name for s in (translate, rotate, advance)] == ["translate", "rotate", "advance"]
@@ -228,8 +228,8 @@ def test_translate_then_rotate_sequence() -> None:
 
 
 def test_segment_speed_limits() -> None:
-    a = pose(np.eye(3), np.zeros(3))
-    b = pose(_rot("z", 90), np.array([0.3, 0.0, 0.0]))
+    a = pose_matrix(np.eye(3), np.zeros(3))
+    b = pose_matrix(_rot("z", 90), np.array([0.3, 0.0, 0.0]))
     seg = Segment.between(a, b, linear_speed=0.5, angular_speed=1.0)
     ts = np.linspace(0.0, seg.duration, 401)
     p = np.array([seg.at(t)[:3, 3] for t in ts])

@@ -52,9 +52,9 @@ from simbench.control.motion import (
     Segment,
     SpeedLimits,
     min_jerk,
-    pose,
     translate_then_rotate,
 )
+from simbench.grasps import pose_matrix
 from simbench.world import robot
 
 
@@ -172,7 +172,7 @@ class PickPlaceExecutor:
         self._check(data)
 
     def _tcp(self, data: mujoco.MjData) -> np.ndarray:
-        return pose(data.site_xmat[self.ids.tcp_site].reshape(3, 3), data.site_xpos[self.ids.tcp_site])
+        return pose_matrix(data.site_xmat[self.ids.tcp_site].reshape(3, 3), data.site_xpos[self.ids.tcp_site])
 
     def _hold_arm(self, data: mujoco.MjData) -> None:
         data.ctrl[self.ids.arm_actuators] = np.clip(self._q_ref, self._ctrl_lo, self._ctrl_hi)
@@ -284,7 +284,7 @@ class PickPlaceExecutor:
         hang = max(0.0, here[2, 3] - low)
         z = self.bin_rim_height + self.config.release_clearance + hang
         xy = self.bin_center - (centre - here[:2, 3])
-        return pose(self.home_tcp[:3, :3], np.array([xy[0], xy[1], min(z, self.home_tcp[2, 3])]))
+        return pose_matrix(self.home_tcp[:3, :3], np.array([xy[0], xy[1], min(z, self.home_tcp[2, 3])]))
 
     # -- the pick-and-place sequence --------------------------------------------------------
     def execute(self, data: mujoco.MjData, grasp_tcp: np.ndarray, width: float) -> ExecutionResult:
@@ -295,7 +295,7 @@ class PickPlaceExecutor:
         mujoco.mj_forward(self.model, data)
         self._q_ref = self._arm_q(data)
         approach = grasp_tcp[:3, 2]
-        pregrasp = pose(grasp_tcp[:3, :3], grasp_tcp[:3, 3] - cfg.pregrasp_distance * approach)
+        pregrasp = pose_matrix(grasp_tcp[:3, :3], grasp_tcp[:3, 3] - cfg.pregrasp_distance * approach)
         self.set_opening(data, width + cfg.width_clearance)
         blocked_in = ""
         # Redundancy hint for the approach: the reachability check's solution at the grasp.
@@ -321,7 +321,7 @@ class PickPlaceExecutor:
             opening = self.close_until_stall(data)
             in_closed = self.objects_in_hand(data)
             here = self.ik.tcp_pose(self._q_ref)
-            lifted = pose(here[:3, :3], here[:3, 3] + np.array([0, 0, cfg.lift_height]))
+            lifted = pose_matrix(here[:3, :3], here[:3, 3] + np.array([0, 0, cfg.lift_height]))
             self.follow(data, Segment.between(here, lifted, sp.lift, sp.angular, "lift"))
             in_lifted = self.objects_in_hand(data) if in_closed else ()
             if in_lifted:
@@ -343,7 +343,7 @@ class PickPlaceExecutor:
         else:
             # Back off along the approach axis before going home, so we don't drag the pile.
             here = self._tcp(data)
-            back = pose(here[:3, :3], here[:3, 3] - cfg.retreat_distance * here[:3, 2])
+            back = pose_matrix(here[:3, :3], here[:3, 3] - cfg.retreat_distance * here[:3, 2])
             self.move_to(data, back, sp.approach, "retreat")
             self.set_opening(data, robot.GRIPPER_MAX_OPENING)
         self.move_joints(data, robot.HOME_QPOS)

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from simbench.grasps import pose_matrix
+
 MIN_JERK_PEAK = 1.875  # peak/mean speed ratio of the minimum-jerk profile
 
 
@@ -41,13 +43,6 @@ class SpeedLimits:
     angular: float = 2.0
     approach: float = 0.20
     lift: float = 0.35
-
-
-def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
 
 
 def _rodrigues(rotvec: np.ndarray) -> np.ndarray:
@@ -99,13 +94,13 @@ class Segment:
         s = min_jerk(t / self.duration)
         R = self.start[:3, :3] @ _rodrigues(s * self._rotvec)
         p = (1 - s) * self.start[:3, 3] + s * self.end[:3, 3]
-        return pose(R, p)
+        return pose_matrix(R, p)
 
 
 def translate_then_rotate(start: np.ndarray, pregrasp: np.ndarray, grasp: np.ndarray,
                           limits: SpeedLimits) -> list[Segment]:
     """The seed 000 A.4 approach: translate (orientation kept), rotate, advance."""
-    translated = pose(start[:3, :3], pregrasp[:3, 3])
+    translated = pose_matrix(start[:3, :3], pregrasp[:3, 3])
     return [
         Segment.between(start, translated, limits.linear, limits.angular, "translate"),
         Segment.between(translated, pregrasp, limits.linear, limits.angular, "rotate"),

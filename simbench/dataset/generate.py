@@ -37,6 +37,7 @@ from simbench.dataset.storage import (
     view_path,
     write_view,
 )
+from simbench.grasps import pose_matrix
 
 __all__ = ["GenerateConfig", "default_split", "generate"]
 
@@ -179,10 +180,7 @@ def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, ou
 
 
 def _pose(data: Any, body: int) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = data.xmat[body].reshape(3, 3)
-    T[:3, 3] = data.xpos[body]
-    return T
+    return pose_matrix(data.xmat[body].reshape(3, 3), data.xpos[body])
 
 
 def generate(cfg: GenerateConfig, out: Path, workers: int = 1,
