@@ -44,9 +44,10 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise SuiteError(f"{where}: unknown key(s) {', '.join(unknown)}; known: {', '.join(fields)}")
+    defaults = cls()  # every table dataclass has defaults; their types drive the checks
     kwargs = {}
     for name, value in data.items():
-        default = getattr(cls(), name) if _has_defaults(cls) else None
+        default = getattr(defaults, name)
         if isinstance(default, bool) and not isinstance(value, bool):
             raise SuiteError(f"{where}.{name}: expected true/false, got {value!r}")
         if isinstance(default, (int, float)) and not isinstance(default, bool):
@@ -62,13 +63,6 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
         raise SuiteError(f"{where}: {exc}") from None
-
-
-def _has_defaults(cls: type) -> bool:
-    return all(
-        f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-        for f in dataclasses.fields(cls)
-    )
 
 
 @dataclass(frozen=True)
