@@ -33,7 +33,16 @@ __all__ = [
 ]
 
 ENTRY_POINT_GROUP = "simbench.detectors"
-_BUILTIN_MODULES = ["simbench.detectors.oracle", "simbench.detectors.antipodal"]
+_BUILTIN_MODULES = [
+    "simbench.detectors.oracle",
+    "simbench.detectors.antipodal",
+    "simbench.detectors.ga_grasp",
+    "simbench.detectors.ggcnn",
+    "simbench.detectors.grconvnet",
+    "simbench.detectors.locnet",
+    "simbench.detectors.hudr",
+    "simbench.detectors.monodepth",
+]
 
 _REGISTRY: dict[str, Callable[..., Any]] = {}
 _builtins_loaded = False

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 from pathlib import Path
@@ -11,6 +12,14 @@ from typing import Any
 from simbench.cli_types import positive_int as _positive_int
 
 __all__ = ["add_learning_commands"]
+
+# Other models' ``simbench train MODEL`` commands: each module defines
+# ``add_train_command(tsub)`` that adds its sub-parser; modules not present are skipped.
+_TRAIN_COMMAND_MODULES = (
+    "simbench.planar.cli",
+    "simbench.locnet.cli",
+    "simbench.monodepth.cli",
+)
 
 
 def _usage(message: str) -> int:
@@ -76,7 +85,7 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
 
 def add_learning_commands(sub: Any) -> None:
     """Register ``train ga_grasp`` on the main parser's sub-parsers."""
-    p = sub.add_parser("train", help="train learned detectors: `train ga_grasp` on a simbench dataset")
+    p = sub.add_parser("train", help="train learned detectors on a simbench dataset: `train ga_grasp`, `train ggcnn`, ...")
     tsub = p.add_subparsers(dest="train_command", required=True, metavar="MODEL", parser_class=type(p))
     g = tsub.add_parser("ga_grasp", help="train GA-Grasp (seed 000) on a dataset's train split (resumable)")
     g.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
@@ -97,3 +106,11 @@ def add_learning_commands(sub: Any) -> None:
                    help="write checkpoint.pt every N steps (default 100; always at the end)")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")
     g.set_defaults(func=cmd_train_ga_grasp)
+    for module in _TRAIN_COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name is not None and module.startswith(exc.name):
+                continue  # that model's package is not part of this install
+            raise
+        mod.add_train_command(tsub)
