@@ -71,7 +71,8 @@ from simbench.learning.grasp_head import (
     grasp_depths,
     viewpoint_to_matrix,
 )
-from simbench.learning.sparse_tensor import voxelize
+from simbench.learning.sparse_tensor import SparseTensor, voxelize
+from simbench.sensing.pointcloud import normals_from_depth
 
 __all__ = [
     "MODALITIES",
@@ -80,6 +81,7 @@ __all__ = [
     "backproject",
     "bin_labels",
     "build_example",
+    "build_input",
     "graspable_voxels",
     "parse_modalities",
 ]
@@ -258,6 +260,49 @@ class SeedTargeter:
         return {k: torch.stack([p[k] for p in per]) for k in per[0]}
 
 
+def build_input(
+    rgb: NDArray[np.uint8],
+    depth: NDArray[np.floating],
+    K: NDArray[np.floating],
+    num_points: int = 20000,
+    voxel_size: float = 0.005,
+    modalities: tuple[str, ...] = ("rgb", "depth", "normal"),
+    rng: np.random.Generator | None = None,
+) -> tuple[SparseTensor, torch.Tensor]:
+    """The network input of one RGB-D frame (module docstring, "Input").
+
+    Args:
+        rgb: (H, W, 3) uint8; depth: (H, W) metres, **noisy**, 0 = invalid; K: (3, 3).
+        rng: point-sampling generator (default seeded 0).
+
+    Returns ``(x, voxel_xyz)``: the sparse tensor (batch column 0, 9 feature channels
+    RGB ⊕ normal ⊕ xyz, dropped modalities zeroed) and each voxel's mean camera-frame xyz.
+    Raises ValueError when the frame has no valid depth pixel.
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    depth = np.asarray(depth, dtype=np.float32)
+    K = np.asarray(K, dtype=np.float64)
+    pts, pix = backproject(depth, K)
+    if len(pts) == 0:
+        raise ValueError("view has no valid depth pixel")
+    n = int(num_points)
+    sel = rng.choice(len(pts), size=n, replace=len(pts) < n)
+    pts, pix = pts[sel], pix[sel]
+    colour = np.asarray(rgb).reshape(-1, 3)[pix].astype(np.float32) / 255.0
+    # Normals from the NOISY depth, as a detector can compute them at run time (the
+    # dataset's stored normals come from clean depth: privileged, and a train/test mismatch).
+    nrm = np.asarray(normals_from_depth(depth, K), dtype=np.float32).reshape(-1, 3)[pix]
+    feats = np.concatenate([colour, np.nan_to_num(nrm), pts], axis=1)
+    for name, sl in MODALITIES.items():
+        if name not in modalities:
+            feats[:, sl] = 0.0  # Table 3 ablation: the group is zeroed
+    # xyz rides along as 3 extra channels so the voxel mean position survives ablation.
+    x, _ = voxelize(
+        torch.from_numpy(pts), torch.from_numpy(np.concatenate([feats, pts], axis=1)), voxel_size
+    )
+    return SparseTensor(x.coords, x.feats[:, :9].contiguous(), 1), x.feats[:, 9:12].contiguous()
+
+
 def build_example(
     view: dict[str, Any],
     labels_cam: NDArray[np.floating],
@@ -270,7 +315,7 @@ def build_example(
     graspable_radius: float = 0.01,
     rng: np.random.Generator | None = None,
 ) -> dict[str, Any]:
-    """Network input and voxel targets of one view (module docstring).
+    """Network input (:func:`build_input`) and voxel targets of one dataset view.
 
     Args:
         view: a decoded view (``simbench.dataset.storage.read_view``): ``depth``
@@ -282,36 +327,15 @@ def build_example(
     (N_vox, 9) float32, ``voxel_xyz`` (N_vox, 3), ``graspable`` (N_vox,) float32,
     ``labels`` :class:`LabelBins`, ``num_points`` (points actually sampled).
     """
-    rng = rng if rng is not None else np.random.default_rng(0)
-    pts, pix = backproject(view["depth"], np.asarray(view["K"], dtype=np.float64))
-    if len(pts) == 0:
-        raise ValueError("view has no valid depth pixel")
-    n = int(num_points)
-    sel = rng.choice(len(pts), size=n, replace=len(pts) < n)
-    pts, pix = pts[sel], pix[sel]
-    rgb = np.asarray(view["rgb"]).reshape(-1, 3)[pix].astype(np.float32) / 255.0
-    # Normals from the NOISY depth, as a detector can compute them at run time (the
-    # dataset's stored normals come from clean depth: privileged, and a train/test mismatch).
-    from simbench.sensing.pointcloud import normals_from_depth
-
-    nrm_img = normals_from_depth(np.asarray(view["depth"], dtype=np.float32), np.asarray(view["K"], dtype=np.float64))
-    nrm = np.asarray(nrm_img, dtype=np.float32).reshape(-1, 3)[pix]
-    feats = np.concatenate([rgb, np.nan_to_num(nrm), pts], axis=1)
-    for name, sl in MODALITIES.items():
-        if name not in modalities:
-            feats[:, sl] = 0.0  # Table 3 ablation: the group is zeroed
-    # xyz rides along as 3 extra channels so the voxel mean position survives ablation.
-    x, _ = voxelize(
-        torch.from_numpy(pts), torch.from_numpy(np.concatenate([feats, pts], axis=1)), voxel_size
-    )
-    vfeats, vxyz = x.feats[:, :9].contiguous(), x.feats[:, 9:12].contiguous()
+    x, vxyz = build_input(view["rgb"], view["depth"], view["K"], num_points, voxel_size,
+                          modalities, rng)
     lab = np.asarray(labels_cam, dtype=np.float64).reshape(-1, 17)
     g = graspable_voxels(vxyz.numpy(), lab[:, 13:16], lab[:, 0], graspable_radius)
     return {
         "coords": x.coords,
-        "feats": vfeats,
+        "feats": x.feats,
         "voxel_xyz": vxyz,
         "graspable": torch.from_numpy(g),
         "labels": bin_labels(lab, num_views, num_angles, num_depths),
-        "num_points": n,
+        "num_points": int(num_points),
     }

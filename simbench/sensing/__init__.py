@@ -2,40 +2,33 @@
 
 ``RGBDCamera`` renders clean ``RGBDFrame`` s (OpenCV camera frame); ``DepthNoise`` turns the
 clean depth into what a RealSense D435-like sensor reports, per material (DESIGN §7).
-"""
-from simbench.sensing.camera import (
-                                         Intrinsics,
-                                         RGBDCamera,
-                                         RGBDFrame,
-                                         camera_pose_opencv,
-)
-from simbench.sensing.depth_noise import MODELS, DepthNoise, DepthNoiseConfig
-from simbench.sensing.depth_stats import depth_error_stats
-from simbench.sensing.noise_opaque import D435Params, axial_rms
-from simbench.sensing.noise_specular import SpecularParams
-from simbench.sensing.noise_transparent import TransparentParams
-from simbench.sensing.pointcloud import (
-                                         depth_to_points,
-                                         depth_to_valid_points,
-                                         normals_from_depth,
-                                         transform_points,
-)
 
-__all__ = [
-                                         "MODELS",
-                                         "D435Params",
-                                         "DepthNoise",
-                                         "DepthNoiseConfig",
-                                         "Intrinsics",
-                                         "RGBDCamera",
-                                         "RGBDFrame",
-                                         "SpecularParams",
-                                         "TransparentParams",
-                                         "axial_rms",
-                                         "camera_pose_opencv",
-                                         "depth_error_stats",
-                                         "depth_to_points",
-                                         "depth_to_valid_points",
-                                         "normals_from_depth",
-                                         "transform_points",
-]
+Names are imported lazily (PEP 562 ``__getattr__``): ``simbench.sensing.pointcloud`` and the
+noise models are pure numpy, so detectors may use them without pulling in MuJoCo, which only
+``camera`` needs.
+"""
+
+import importlib
+from typing import Any
+
+_WHERE = {
+    "Intrinsics": "camera", "RGBDCamera": "camera", "RGBDFrame": "camera",
+    "camera_pose_opencv": "camera",
+    "MODELS": "depth_noise", "DepthNoise": "depth_noise", "DepthNoiseConfig": "depth_noise",
+    "depth_error_stats": "depth_stats",
+    "D435Params": "noise_opaque", "axial_rms": "noise_opaque",
+    "SpecularParams": "noise_specular",
+    "TransparentParams": "noise_transparent",
+    "depth_to_points": "pointcloud", "depth_to_valid_points": "pointcloud",
+    "normals_from_depth": "pointcloud", "transform_points": "pointcloud",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'simbench.sensing' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"simbench.sensing.{_WHERE[name]}"), name)
+    globals()[name] = value
+    return value
