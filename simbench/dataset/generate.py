@@ -188,7 +188,10 @@ def generate(cfg: GenerateConfig, out: Path, workers: int = 1,
     """Generate (or complete) the dataset in ``out``; returns counts and throughput."""
     log = log or (lambda s: print(s, file=sys.stderr, flush=True))
     suite_path = str(_prepare(cfg, Path(out)))
-    tasks = [(t, s) for t in cfg.tracks for s in cfg.scenes]
+    # Order (the output does not depend on it): the test split first, then the train scenes,
+    # tracks interleaved, so a partly generated set already has both tracks and a test split.
+    split = default_split(cfg.scenes, cfg.test_fraction)
+    tasks = [(t, s) for part in ("test", "train") for s in split[part] for t in cfg.tracks]
     t0 = time.perf_counter()
     results: list[dict[str, Any]] = []
 
