@@ -94,6 +94,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         get_detector(cfg.detector)  # fail before anything is written
     except UnknownDetectorError as exc:
         raise UsageError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - e.g. missing weights: one line, nothing written
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise UsageError(f"detector {cfg.detector!r} could not be created: {first}") from None
     try:
         check_resumable(cfg, out)
     except ConfigMismatchError as exc:

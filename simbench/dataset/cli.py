@@ -51,6 +51,7 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
     """GraspNet AP of detectors on a dataset split, printed in the layout of seed 000 Table 1."""
     from simbench.dataset.ap import evaluate_dataset, format_table
     from simbench.detectors.registry import UnknownDetectorError
+    from simbench.policies import MissingWeightsError
 
     root = Path(args.data)
     if not (root / "meta.json").is_file():
@@ -65,7 +66,7 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
                                         top_k=args.top_k, per_object=args.per_object,
                                         detect_timeout=args.detect_timeout or None,
                                         width_margin=args.width_margin, log=log)
-        except UnknownDetectorError as exc:
+        except (UnknownDetectorError, MissingWeightsError) as exc:
             return _usage(str(exc))
         except KeyError as exc:
             return _usage(f"no such track or split in {root}: {exc}")

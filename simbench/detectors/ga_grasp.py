@@ -1,0 +1,113 @@
+"""GA-Grasp (seed 000): the geometry-aware sparse U-Net detector with the shipped weights.
+
+Per frame (seed 000 §3, inference):
+
+1. the **noisy** depth is back-projected; ``num_points`` (20 000) points are sampled with the
+   ``reset`` seed and voxelised at 5 mm with RGB ⊕ normal ⊕ xyz features
+   (:func:`simbench.learning.targets.build_input`, the same code the training used);
+2. the network (:class:`simbench.learning.ga_grasp_net.GAGraspNet`) prunes to predicted
+   graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
+   scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
+   the ``per_seed`` best cells of each seed into GraspNet rows (camera frame);
+3. grasps whose pre-shaped gripper would hit the observed cloud or the table are removed
+   (:func:`simbench.gripper_model.collision_free`, the check GSNet's inference does with its
+   model-free collision detector, Fang et al. 2020);
+4. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+
+Weights: ``policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
+or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from simbench.detectors.antipodal import estimate_table_height
+from simbench.detectors.antipodal_sampling import grasp_nms
+from simbench.detectors.base import Detector, Observation
+from simbench.detectors.registry import register
+from simbench.grasps import GraspSet
+from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free
+from simbench.learning.ga_grasp_net import GAGraspConfig, GAGraspNet
+from simbench.learning.grasp_head import decode_grasps
+from simbench.learning.targets import build_input
+from simbench.learning.train import config_from_dict
+from simbench.policies import policy_path
+
+__all__ = ["GAGraspDetector", "load_model"]
+
+
+def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple[str, ...]]:
+    """The network of a ``model.pt`` (eval mode, float32) and the modalities it was trained on."""
+    blob = torch.load(Path(path), map_location=device, weights_only=False)
+    cfg: GAGraspConfig = config_from_dict(blob["config"])
+    net = GAGraspNet(cfg)
+    # Shipped weights may be stored in float16 to fit the size budget; compute in float32.
+    state = {k: (v.float() if v.is_floating_point() else v) for k, v in blob["model"].items()}
+    net.load_state_dict(state)
+    return net.to(device).eval(), tuple(blob.get("modalities", ("rgb", "depth", "normal")))
+
+
+@register("ga_grasp")
+class GAGraspDetector(Detector):
+    """GA-Grasp (seed 000): RGB + depth + normal sparse U-Net, trained on simbench data."""
+
+    def __init__(self, weights: str | Path | None = None, per_seed: int = 2, top_k: int = 100,
+                 min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
+                 seed: int = 0) -> None:
+        self.weights = Path(weights) if weights is not None else policy_path("ga_grasp")
+        self.net, self.modalities = load_model(self.weights)
+        self.cfg = self.net.cfg
+        self.per_seed = per_seed
+        self.top_k = top_k
+        self.min_score = min_score
+        self.collision_check = collision_check
+        self.threads = threads
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """Re-seed the point sampler (one stream per episode)."""
+        self._rng = np.random.default_rng(seed)
+
+    def detect(self, obs: Observation) -> GraspSet:
+        depth = np.asarray(obs.depth, dtype=np.float32)
+        valid = np.isfinite(depth) & (depth > 0)
+        if valid.sum() < 50:
+            return GraspSet.empty()
+        depth = np.where(valid, depth, 0.0).astype(np.float32)
+        x, voxel_xyz = build_input(obs.rgb, depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
+                                   self.modalities, self._rng)
+        if self.threads is not None:
+            torch.set_num_threads(self.threads)
+        with torch.no_grad():
+            out = self.net(x, voxel_xyz=voxel_xyz)
+        rows = decode_grasps(out, self.cfg.max_width, self.cfg.grasp_height, self.per_seed)[0]
+        rows = rows.double().numpy()
+        rows = rows[np.isfinite(rows).all(axis=1) & (rows[:, 0] > self.min_score)]
+        if len(rows) == 0:
+            return GraspSet.empty()
+        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        R_cam = rows[:, 4:13].reshape(-1, 3, 3)
+        R_w = np.einsum("ij,njk->nik", T[:3, :3], R_cam)
+        t_w = rows[:, 13:16] @ T[:3, :3].T + T[:3, 3]
+        keep = np.arange(len(rows))
+        if self.collision_check:
+            cloud = voxel_xyz.double().numpy() @ T[:3, :3].T + T[:3, 3]
+            table_z = estimate_table_height(cloud[:, 2])
+            poses = np.tile(np.eye(4), (len(rows), 1, 1))
+            poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
+            free = collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
+                                  geometry=DEFAULT_GEOMETRY)
+            keep = np.flatnonzero(free)
+            if keep.size == 0:
+                return GraspSet.empty()
+        sel = keep[grasp_nms(R_w[keep], t_w[keep], rows[keep, 0], 0.03, 30.0, self.top_k)]
+        out_rows = rows[sel]
+        # Re-orthonormalise (float32 network output) so GraspSet.validate always passes.
+        u, _, vt = np.linalg.svd(out_rows[:, 4:13].reshape(-1, 3, 3))
+        return GraspSet.from_components(out_rows[:, 0], out_rows[:, 1], u @ vt, out_rows[:, 13:16],
+                                        depths=out_rows[:, 3], heights=out_rows[:, 2],
+                                        object_ids=-1)
