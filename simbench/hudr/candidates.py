@@ -1,0 +1,100 @@
+"""From one object's top-plane grasp to scored, collision-checked GraspNet rows.
+
+The paper (seed 004) executes one grasp per object, its three-finger gripper closing on the
+long sides of the top rectangle. For the 2F-85 here each plane gives up to four candidates:
+
+- closing across the long sides (the paper's grasp, ``y = V_ac``) and, when the long side
+  fits the gripper, across the short sides (``y = V_ab``, score × 0.8);
+- pad centres 20 and 30 mm below the plane centre along the approach (antipodal's depths),
+  limited so the fingertips stay ≥ 8 mm above the table (the executor's clearance).
+
+Width: the paper's ``W`` is the rectangle's short side, which is the object's width only
+for its box-topped parts; for curved objects (a lying cylinder's top plane is a thin strip)
+the opening must span the object itself, so ``width = max(W, extent) + 10 mm`` where
+``extent`` is the object's spread along the closing axis within ±15 mm of the centre, the
+grasp is re-centred on that spread, and objects wider than 80 mm are skipped (2F-85 stroke
+85 mm, DESIGN §5; widths are clipped to 0.085). Score (ours; the paper has none):
+``support · cos(tilt) · margin`` with support = plane inliers / cluster points, tilt = angle
+between approach and the table's downward normal, margin = ``1 − 0.15·clip((w − 0.06)/0.02)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from simbench.gripper_model import DEFAULT_GEOMETRY, GripperGeometry
+from simbench.hudr.grasp_from_plane import PlaneGrasp
+
+__all__ = ["Candidates", "plane_candidates"]
+
+FloatArray = NDArray[np.float64]
+PAD_DEPTHS = (0.02, 0.03)      # pad centre below the top surface (as simbench antipodal)
+TIP_CLEARANCE = 0.008          # fingertips above the table (as simbench antipodal)
+WIDTH_MARGIN = 0.010
+MAX_OBJECT_WIDTH = 0.080
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Camera-frame candidates: rotations (N, 3, 3), centres (N, 3), widths, depths, scores."""
+
+    R: FloatArray
+    t: FloatArray
+    width: FloatArray
+    depth: FloatArray
+    score: FloatArray
+
+    @staticmethod
+    def concat(parts: list[Candidates]) -> Candidates:
+        """All candidates of ``parts`` in one set (empty parts allowed)."""
+        if not parts:
+            return Candidates(np.zeros((0, 3, 3)), np.zeros((0, 3)), *(np.zeros(0),) * 3)
+        return Candidates(*(np.concatenate([getattr(p, f) for p in parts])
+                            for f in ("R", "t", "width", "depth", "score")))
+
+
+def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: FloatArray,
+                     table_offset: float,
+                     geometry: GripperGeometry = DEFAULT_GEOMETRY) -> Candidates:
+    """Candidates for one plane grasp ``pg`` of an object whose points are ``cluster``.
+
+    ``up`` is the table normal toward the camera and ``table_offset`` its ``d``
+    (height above the table ``h(p) = up·p + d``), camera frame.
+    """
+    x = pg.R[:, 0]
+    out: list[Candidates] = []
+    for k, (y, factor) in enumerate(((pg.R[:, 1], 1.0), (np.cross(pg.R[:, 1], x), 0.8))):
+        if k == 1 and pg.long_side > MAX_OBJECT_WIDTH:
+            continue
+        along = np.cross(x, y)
+        rel = cluster - pg.centre
+        near = np.abs(rel @ along) <= 0.015
+        s = rel[near] @ y if near.any() else np.zeros(1)
+        lo, hi = float(s.min()), float(s.max())
+        extent = hi - lo
+        plane_w = pg.width if k == 0 else pg.long_side
+        span = max(plane_w, extent)
+        if span > MAX_OBJECT_WIDTH:
+            continue
+        width = min(span + WIDTH_MARGIN, geometry.max_opening)
+        centre = pg.centre + 0.5 * (lo + hi) * y if extent > plane_w else pg.centre
+        cos_tilt = float(-(x @ up))
+        if cos_tilt <= 0.1:
+            continue
+        h_c = float(up @ centre + table_offset)
+        d_lim = (h_c - TIP_CLEARANCE) / cos_tilt - geometry.pad_length / 2
+        depths = sorted({min(d, d_lim) for d in PAD_DEPTHS})
+        depths = [d for d in depths if d >= 0.008]
+        if not depths:
+            continue
+        R = np.stack([x, y, np.cross(x, y)], axis=1)
+        margin = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
+        score = support * cos_tilt * margin * factor
+        n = len(depths)
+        out.append(Candidates(R=np.repeat(R[None], n, 0), t=np.repeat(centre[None], n, 0),
+                              width=np.full(n, width),
+                              depth=np.asarray(depths) + geometry.pad_length / 2,
+                              score=np.full(n, score)))
+    return Candidates.concat(out)
