@@ -1,0 +1,74 @@
+"""The detector behind ``ggcnn`` and ``grconvnet``: crop → net → maps → top-down grasps.
+
+``detect(obs)``: the centre crop of the noisy depth (and colour for RGB-D) as in training
+(:mod:`simbench.planar.crops`), one forward pass, then :func:`~simbench.planar.decode.decode_maps`:
+peaks of the smoothed Q map (NMS window ``2·min_distance+1`` crop pixels, Q > ``threshold``,
+at most ``max_grasps``) → 6-DoF grasps along the optical axis, camera frame. The returned set
+is validated (:meth:`GraspSet.validate`). Never reads ``obs.privileged``; never imports MuJoCo.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import torch
+
+from simbench.detectors.base import Detector, Observation
+from simbench.grasps import GraspSet
+from simbench.planar.crops import centre_crop, depth_input, rgb_input
+from simbench.planar.decode import decode_maps
+from simbench.planar.nets import NetConfig, build_net
+from simbench.policies import policy_path
+
+__all__ = ["PlanarDetector", "load_net"]
+
+
+def load_net(path: Path | str) -> tuple[torch.nn.Module, NetConfig]:
+    """A trained planar net in eval mode and its config from ``model.pt``."""
+    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    cfg = NetConfig(**blob["config"])
+    net = build_net(cfg)
+    net.load_state_dict(blob["model"])
+    net.eval()
+    return net, cfg
+
+
+class PlanarDetector(Detector):
+    """Shared GG-CNN / GR-ConvNet detector; subclasses set ``arch`` (the policy folder name)."""
+
+    arch: ClassVar[str] = ""
+
+    def __init__(self, weights: str | Path | None = None, threshold: float = 0.1,
+                 min_distance: int = 5, max_grasps: int = 50, threads: int | None = None) -> None:
+        path = Path(weights) if weights is not None else policy_path(self.arch)
+        self.net, self.cfg = load_net(path)
+        if self.cfg.arch != self.arch:
+            raise ValueError(f"{path} holds a {self.cfg.arch} model, not {self.arch}")
+        self.threshold, self.min_distance, self.max_grasps = threshold, min_distance, max_grasps
+        self.threads = threads
+
+    def maps(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """Raw network output (4, S, S) and the crop's inpainted metric depth (S, S)."""
+        crop = centre_crop(obs.height, obs.width, self.cfg.size)
+        d_in, metric = depth_input(obs.depth, crop)
+        x = d_in[None] if self.cfg.in_channels == 1 else np.concatenate(
+            [d_in[None], rgb_input(obs.rgb, crop)])
+        prev = torch.get_num_threads()
+        if self.threads:
+            torch.set_num_threads(self.threads)
+        try:
+            with torch.inference_mode():
+                out = self.net(torch.from_numpy(np.ascontiguousarray(x))[None])[0].numpy()
+        finally:
+            torch.set_num_threads(prev)
+        return out, metric
+
+    def detect(self, obs: Observation) -> GraspSet:
+        """Up to ``max_grasps`` top-down grasps, best Q first, camera frame."""
+        out, metric = self.maps(obs)
+        crop = centre_crop(obs.height, obs.width, self.cfg.size)
+        gs = decode_maps(out, crop, metric, obs.K, self.threshold, self.min_distance,
+                         self.max_grasps)
+        gs.validate()
+        return gs
