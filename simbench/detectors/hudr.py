@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from simbench.detectors.antipodal import voxel_downsample
 from simbench.detectors.antipodal_sampling import grasp_nms, to_camera_graspset
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
@@ -33,7 +32,7 @@ from simbench.grasps import GraspSet
 from simbench.gripper_model import DEFAULT_GEOMETRY, GripperGeometry, collision_free
 from simbench.hudr.candidates import Candidates, plane_candidates
 from simbench.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
-from simbench.hudr.planes import consistent_cluster, dbscan
+from simbench.hudr.planes import consistent_cluster, dbscan, voxel_downsample
 from simbench.hudr.segmentation import Segmentation, SegmenterConfig, segment
 
 __all__ = ["HUDRDetector"]
@@ -103,7 +102,7 @@ class HUDRDetector(Detector):
         if len(scene) == 0:
             return GraspSet.empty()
         scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]
-        # Flying pixels at depth edges have few neighbours (as simbench antipodal).
+        # Flying pixels at depth edges have few neighbours (the rule simbench antipodal uses).
         dense = cKDTree(scene).query_ball_point(scene, 0.01, return_length=True) >= 5
         scene = scene[dense]
         if len(scene) == 0:

@@ -4,7 +4,10 @@ The paper (seed 004) executes one grasp per object, its three-finger gripper clo
 long sides of the top rectangle. For the 2F-85 here each plane gives up to four candidates:
 
 - closing across the long sides (the paper's grasp, ``y = V_ac``) and, when the long side
-  fits the gripper, across the short sides (``y = V_ab``, score × 0.8);
+  fits the gripper, across the short sides (``y = V_ab``, score × 0.8); on a round top
+  (long/short < 1.3) also turned by −45°, 45°, 90° (score × 0.9);
+- each also turned by π about the approach (fingers swapped, the wrist camera moved to
+  the other side of the hand);
 - pad centres 20 and 30 mm below the plane centre along the approach (antipodal's depths),
   limited so the fingertips stay ≥ 8 mm above the table (the executor's clearance).
 
@@ -34,6 +37,8 @@ PAD_DEPTHS = (0.02, 0.03)      # pad centre below the top surface (as simbench a
 TIP_CLEARANCE = 0.008          # fingertips above the table (as simbench antipodal)
 WIDTH_MARGIN = 0.010
 MAX_OBJECT_WIDTH = 0.080
+ROUND_ASPECT = 1.3             # long/short side below which the top counts as round (ours)
+ROUND_TURNS_DEG = (-45.0, 45.0, 90.0)
 
 
 @dataclass(frozen=True)
@@ -65,16 +70,20 @@ def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: Fl
     """
     x = pg.R[:, 0]
     out: list[Candidates] = []
-    for k, (y, factor) in enumerate(((pg.R[:, 1], 1.0), (np.cross(pg.R[:, 1], x), 0.8))):
-        if k == 1 and pg.long_side > MAX_OBJECT_WIDTH:
-            continue
+    y0 = pg.R[:, 1]
+    dirs = [(y0, 1.0, pg.width)]
+    if pg.long_side <= MAX_OBJECT_WIDTH:
+        dirs.append((np.cross(y0, x), 0.8, pg.long_side))
+    if pg.long_side <= ROUND_ASPECT * pg.width:     # round top: any closing angle fits
+        for a in np.deg2rad(ROUND_TURNS_DEG):
+            dirs.append((np.cos(a) * y0 + np.sin(a) * np.cross(x, y0), 0.9, pg.width))
+    for y, factor, plane_w in dirs:
         along = np.cross(x, y)
         rel = cluster - pg.centre
         near = np.abs(rel @ along) <= 0.015
         s = rel[near] @ y if near.any() else np.zeros(1)
         lo, hi = float(s.min()), float(s.max())
         extent = hi - lo
-        plane_w = pg.width if k == 0 else pg.long_side
         span = max(plane_w, extent)
         if span > MAX_OBJECT_WIDTH:
             continue
@@ -90,11 +99,14 @@ def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: Fl
         if not depths:
             continue
         R = np.stack([x, y, np.cross(x, y)], axis=1)
+        # The same two-finger grasp turned by π about the approach puts the wrist camera
+        # (off-axis on the hand, simbench.gripper_model) on the other side.
+        R = np.stack([R, R @ np.diag([1.0, -1.0, -1.0])])
         margin = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
         score = support * cos_tilt * margin * factor
-        n = len(depths)
-        out.append(Candidates(R=np.repeat(R[None], n, 0), t=np.repeat(centre[None], n, 0),
+        n = 2 * len(depths)
+        out.append(Candidates(R=np.repeat(R, len(depths), 0), t=np.repeat(centre[None], n, 0),
                               width=np.full(n, width),
-                              depth=np.asarray(depths) + geometry.pad_length / 2,
+                              depth=np.tile(np.asarray(depths), 2) + geometry.pad_length / 2,
                               score=np.full(n, score)))
     return Candidates.concat(out)

@@ -23,13 +23,25 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-__all__ = ["Plane", "dbscan", "consistent_cluster", "ransac_plane", "fit_plane_lsq"]
+__all__ = ["Plane", "dbscan", "consistent_cluster", "ransac_plane", "fit_plane_lsq",
+           "voxel_downsample"]
 
 FloatArray = NDArray[np.float64]
 
 RANSAC_N = 3          # points per hypothesis (seed 004, Algorithm 2)
 RANSAC_K = 1000       # iterations (seed 004, Algorithm 2)
 RANSAC_T = 0.003      # inlier distance threshold, 3 mm (seed 004, Algorithm 2)
+
+
+def voxel_downsample(points: FloatArray, voxel: float) -> NDArray[np.intp]:
+    """Indices (sorted) of one point per occupied ``voxel`` cube: the first in input order."""
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(P) == 0:
+        return np.zeros(0, dtype=np.intp)
+    cell = np.floor(P / voxel).astype(np.int64)
+    cell -= cell.min(0)
+    _, first = np.unique(np.ravel_multi_index(cell.T, cell.max(0) + 1), return_index=True)
+    return np.sort(first)
 
 
 def dbscan(points: FloatArray, eps: float, min_pts: int) -> NDArray[np.intp]:
@@ -101,6 +113,18 @@ class Plane:
         return np.asarray(points, dtype=np.float64) @ self.normal + self.offset
 
 
+def _distinct_triples(n: int, k: int, rng: np.random.Generator) -> NDArray[np.intp]:
+    """``(k, 3)`` index triples, each of three distinct points drawn uniformly from ``n``.
+
+    Rows with a repeated index are redrawn (rejection sampling, vectorised)."""
+    s = rng.integers(0, n, size=(k, RANSAC_N))
+    while True:
+        bad = (s[:, 0] == s[:, 1]) | (s[:, 0] == s[:, 2]) | (s[:, 1] == s[:, 2])
+        if not bad.any():
+            return s
+        s[bad] = rng.integers(0, n, size=(int(bad.sum()), RANSAC_N))
+
+
 def ransac_plane(points: FloatArray, rng: np.random.Generator, k: int = RANSAC_K,
                  t: float = RANSAC_T, batch: int = 250) -> Plane | None:
     """The paper's Algorithm 2: best of ``k`` 3-point plane hypotheses.
@@ -115,7 +139,7 @@ def ransac_plane(points: FloatArray, rng: np.random.Generator, k: int = RANSAC_K
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(P) < RANSAC_N:
         return None
-    samples = np.stack([rng.choice(len(P), size=RANSAC_N, replace=False) for _ in range(k)])
+    samples = _distinct_triples(len(P), k, rng)
     best: tuple[int, float, int, FloatArray, float] | None = None   # (count, sum, i, n, d)
     for s in range(0, k, batch):
         idx = samples[s:s + batch]

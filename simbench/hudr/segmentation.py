@@ -5,7 +5,7 @@ module stands in for it with a documented classical pipeline that sees only the
 observation (never the simulator's masks):
 
 1. **Table plane.** RANSAC (:func:`simbench.hudr.planes.ransac_plane`, t = 3 mm) on up to
-   4000 valid depth points, refined by least squares on its inliers; the normal is turned
+   1500 valid depth points, refined by least squares on its inliers; the normal is turned
    toward the camera, so ``h(p) = n·p + d`` is the height above the table.
 2. **Depth objects.** Valid pixels higher than ``min_height`` (10 mm; the D435 RMS error
    is ≈ z²·0.08 px/(f·b) ≈ 0.7 mm at 0.5 m, DESIGN §5) minus *edge* pixels: a depth jump
@@ -58,7 +58,7 @@ class SegmenterConfig:
     merge_smooth: float = 0.7
     merge_chroma: float = 12.0
     enclosed: float = 0.6
-    table_samples: int = 4000
+    table_samples: int = 1500
 
 
 @dataclass(frozen=True)
