@@ -1,0 +1,213 @@
+"""Training loop of the depth network on a simbench dataset: seeded, resumable, logged.
+
+``train(data_dir, out_dir, config, steps, batch_size, crop, lr, seed)`` — the conventions of
+:mod:`simbench.learning.train` (GA-Grasp):
+
+* Adam, ``lr`` (default 1e-3) with cosine decay ``lr_t = lr · ½(1 + cos(π (t − 1)/T))``
+  over ``T = steps`` (no warm-up);
+* data: every view of the complete scenes of the ``train`` split (both tracks unless
+  ``tracks`` says otherwise), loaded once into memory at network resolution
+  (:mod:`simbench.monodepth.data`); batches of random crops, a function of ``(seed, step)``;
+* ``out_dir/train_log.csv``: one row per step, appended as the step ends
+  (``step, loss, l1, silog, grad, lr, wall_s``);
+* ``out_dir/checkpoint.pt`` (model, optimiser, step, config, settings) written atomically
+  every ``checkpoint_every`` steps and at the end; an existing one is resumed (same config
+  and settings required); log rows after its step are dropped;
+* at the end ``out_dir/model.pt`` (weights + config, what the detector loads) and
+  ``out_dir/model_card.md`` (data, config, steps, wall time, loss summary).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from simbench.monodepth.data import CropSampler, load_train_view, split_views
+from simbench.monodepth.losses import depth_loss
+from simbench.monodepth.net import DepthNet, DepthNetConfig
+from simbench.monodepth.predict import MODEL_FORMAT
+
+__all__ = ["LOG_FIELDS", "TrainResult", "cosine_lr", "train", "train_step"]
+
+LOSS_KEYS = ("loss", "l1", "silog", "grad")
+LOG_FIELDS = ("step", *LOSS_KEYS, "lr", "wall_s")
+
+
+@dataclass
+class TrainResult:
+    """Summary of a :func:`train` call."""
+
+    out_dir: Path
+    start_step: int
+    steps: int
+    wall_s: float
+    last: dict[str, float]
+
+
+def cosine_lr(step: int, total: int, lr: float) -> float:
+    """Learning rate of 1-based ``step`` of ``total``: ``lr·½(1 + cos(π (step−1)/total))``."""
+    return lr * 0.5 * (1.0 + math.cos(math.pi * (step - 1) / max(total, 1)))
+
+
+def train_step(model: DepthNet, opt: torch.optim.Optimizer, x: torch.Tensor,
+               target: torch.Tensor) -> dict[str, float]:
+    """One optimiser step on a batch; returns the loss terms before the step."""
+    model.train()
+    opt.zero_grad(set_to_none=True)
+    losses = depth_loss(model(x), target)
+    if not torch.isfinite(losses["loss"]):
+        raise FloatingPointError(f"non-finite loss: {losses}")
+    losses["loss"].backward()
+    opt.step()
+    return {k: float(v.detach()) for k, v in losses.items()}
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
+
+
+def _loss_summary(rows: list[dict[str, Any]]) -> str:
+    """Mean loss of the first, middle and last 10 % of the steps (the curve in three numbers)."""
+    loss = np.array([float(r["loss"]) for r in rows])
+    if loss.size == 0:
+        return "no steps"
+    k = max(1, loss.size // 10)
+    mid = loss.size // 2
+    parts = [f"steps 1-{k}: {loss[:k].mean():.4f}",
+             f"steps {mid + 1}-{mid + k}: {loss[mid:mid + k].mean():.4f}",
+             f"steps {loss.size - k + 1}-{loss.size}: {loss[-k:].mean():.4f}"]
+    return "; ".join(parts)
+
+
+def _model_card(data_dir: Path, cfg: DepthNetConfig, settings: dict[str, Any], steps: int,
+                wall: float, rows: list[dict[str, Any]], views: dict[str, tuple[int, int]],
+                n_params: int) -> str:
+    data_line = ", ".join(f"{t}: {s} scenes / {v} views" for t, (s, v) in sorted(views.items()))
+    return f"""# monodepth model card (simbench)
+
+Written by `simbench train monodepth` (simbench/monodepth/train.py); every number below is
+measured by that run. Depth errors on the test split: see "Measured depth error" (added by
+`python -m simbench.monodepth.evaluate --card`), absent if not evaluated.
+
+| field | value |
+|---|---|
+| data | `{data_dir}`, split `train` ({data_line}); target `depth_clean` |
+| network | DepthNet, channels {list(cfg.channels)}, input = camera image / {cfg.downsample}, {n_params:,} parameters |
+| steps | {steps} (batch {settings['batch_size']} crops of {settings['crop'][0]}×{settings['crop'][1]}, random flips) |
+| optimiser | Adam, lr {settings['lr']}, cosine decay, seed {settings['seed']} |
+| device | cpu, {settings['threads']} thread(s) ({platform.processor() or platform.machine()}) |
+| training wall time | {wall:.1f} s (sum over runs; data loading included) |
+| loss (L1 + SILog + 0.5·grad, log depth) | {_loss_summary(rows)} |
+
+Per-step losses: `train_log.csv`.
+"""
+
+
+def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | None = None,
+          steps: int = 1000, batch_size: int = 8, crop: tuple[int, int] = (128, 160),
+          lr: float = 1e-3, seed: int = 0, tracks: tuple[str, ...] | None = None,
+          checkpoint_every: int = 100, threads: int = 1,
+          log: Callable[[str], None] | None = None) -> TrainResult:
+    """Train (or resume) the depth network; see the module doc. Raises ValueError on bad input."""
+    t_call = time.perf_counter()
+    data_dir, out = Path(data_dir), Path(out_dir)
+    cfg = config or DepthNetConfig()
+    if min(steps, batch_size, checkpoint_every, threads, *crop) < 1:
+        raise ValueError("steps, batch size, crop, checkpoint interval and threads must be positive")
+    torch.set_num_threads(threads)
+    refs = split_views(data_dir, "train", tracks)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path, log_path = out / "checkpoint.pt", out / "train_log.csv"
+    settings = {"batch_size": batch_size, "crop": list(crop), "lr": lr, "seed": seed,
+                "tracks": sorted({r.track for r in refs}), "threads": threads}
+
+    torch.manual_seed(seed)
+    model = DepthNet(cfg)
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    start, wall_prev = 0, 0.0
+    if ckpt_path.is_file():
+        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        same = {k: v for k, v in ck["settings"].items() if k != "threads"} == {
+            k: v for k, v in settings.items() if k != "threads"}
+        if ck["config"] != cfg.to_dict() or not same:
+            raise ValueError(f"{ckpt_path} was trained with other options; use another --out or the same options")
+        if ck["step"] > steps:
+            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        start, wall_prev = int(ck["step"]), float(ck["wall_s"])
+        if log:
+            log(f"resuming from {ckpt_path} at step {start}")
+
+    t_load = time.perf_counter()
+    views = [load_train_view(r, cfg.downsample) for r in refs]
+    sampler = CropSampler(views, crop, seed)
+    counts = {t: (len({r.scene for r in refs if r.track == t}), sum(r.track == t for r in refs))
+              for t in settings["tracks"]}
+    load_s = time.perf_counter() - t_load
+    if log:
+        log(f"loaded {len(views)} views ({counts}) in {load_s:.1f} s")
+
+    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
+    _write_log(log_path, rows)
+
+    def save_ckpt(step: int, wall: float) -> None:
+        _atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                      "config": cfg.to_dict(), "settings": settings, "wall_s": wall}, ckpt_path)
+
+    wall_run, last = load_s, {}
+    for step in range(start + 1, steps + 1):
+        t0 = time.perf_counter()
+        cur_lr = cosine_lr(step, steps, lr)
+        for g in opt.param_groups:
+            g["lr"] = cur_lr
+        x, target = sampler.batch(step, batch_size)
+        last = train_step(model, opt, x, target)
+        dt = time.perf_counter() - t0
+        wall_run += dt
+        row = {"step": step, **{k: f"{last[k]:.6g}" for k in LOSS_KEYS}, "lr": f"{cur_lr:.6g}",
+               "wall_s": f"{dt:.4f}"}
+        rows.append(row)
+        with log_path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=list(LOG_FIELDS)).writerow(row)
+        if log and (step % 10 == 0 or step == steps):
+            log(f"step {step}/{steps} loss {last['loss']:.4f} (l1 {last['l1']:.4f} silog "
+                f"{last['silog']:.4f} grad {last['grad']:.4f}) lr {cur_lr:.2e} {dt:.2f} s")
+        if step % checkpoint_every == 0 and step < steps:
+            save_ckpt(step, wall_prev + wall_run)
+    wall = wall_prev + wall_run
+    save_ckpt(steps, wall)
+    if not last and rows:
+        last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
+    _atomic_save({"format": MODEL_FORMAT, "model": model.state_dict(), "config": cfg.to_dict()},
+                 out / "model.pt")
+    (out / "model_card.md").write_text(
+        _model_card(data_dir, cfg, settings, steps, wall, rows, counts, model.num_parameters()))
+    return TrainResult(out, start, steps, time.perf_counter() - t_call, last)
