@@ -237,7 +237,12 @@ def test_pixel_normals_match_sensing(three_objects) -> None:
 def test_detectors_do_not_import_mujoco() -> None:
     import subprocess
     import sys
-    code = ("import sys, simbench.detectors.antipodal, simbench.detectors.oracle; "
+    # Every built-in detector module that exists (registry._BUILTIN_MODULES skips the others).
+    code = ("import sys, importlib.util\n"
+            "from simbench.detectors.registry import _BUILTIN_MODULES\n"
+            "for m in _BUILTIN_MODULES:\n"
+            "    if importlib.util.find_spec(m) is not None:\n"
+            "        importlib.import_module(m)\n"
             "sys.exit(int('mujoco' in sys.modules))")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 

@@ -49,6 +49,7 @@ from simbench.detectors.antipodal_sampling import (
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
 from simbench.grasps import GraspSet
+from simbench.sensing.pointcloud import normals_at_pixels as pixel_normals
 from simbench.gripper_model import (
     DEFAULT_GEOMETRY,
     GripperGeometry,
@@ -89,35 +90,6 @@ def voxel_downsample(points: FloatArray, voxel: float) -> NDArray[np.intp]:
     dims = cell.max(0) + 1
     _, first = np.unique(np.ravel_multi_index(cell.T, dims), return_index=True)
     return np.sort(first)
-
-
-def pixel_normals(depth: FloatArray, K: FloatArray, rows: NDArray[np.intp], cols: NDArray[np.intp],
-                  window: int = 2, max_jump_m: float = 0.02) -> FloatArray:
-    """Camera-frame unit normals at pixels ``(rows, cols)``, toward the camera; 0 if undefined.
-
-    The stencil of :func:`simbench.sensing.pointcloud.normals_from_depth` evaluated at the
-    sampled pixels only (it costs ~0.4 s on a whole 640×480 frame here):
-    ``n ∝ (X(u+w) − X(u−w)) × (X(v+w) − X(v−w))``, undefined when a neighbour is outside
-    the image, invalid, or more than ``max_jump_m`` away in depth.
-    """
-    h, w = depth.shape
-    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    z0 = depth[rows, cols]
-
-    def point(r: NDArray[np.intp], c: NDArray[np.intp]) -> tuple[FloatArray, NDArray[np.bool_]]:
-        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        z = np.where(inside, depth[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], 0.0)
-        ok = inside & (z > 0) & (np.abs(z - z0) <= max_jump_m)
-        return np.stack([(c - cx) * z / fx, (r - cy) * z / fy, z], -1), ok
-
-    (pr, a), (pl, b) = point(rows, cols + window), point(rows, cols - window)
-    (pd, c), (pu, d) = point(rows + window, cols), point(rows - window, cols)
-    n = np.cross(pr - pl, pd - pu)
-    norm = np.linalg.norm(n, axis=1)
-    ok = a & b & c & d & (norm > 1e-12)
-    n = np.where(ok[:, None], n / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
-    X = np.stack([(cols - cx) * z0 / fx, (rows - cy) * z0 / fy, z0], -1)
-    return np.where((np.einsum("ni,ni->n", n, X) > 0)[:, None], -n, n)
 
 
 @register("antipodal")

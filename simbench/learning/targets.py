@@ -10,7 +10,7 @@ Input (seed 000 §3.2)
 * ``num_points`` points (seed §3.2: 20 000) are sampled uniformly without
   replacement (with replacement if the view has fewer valid pixels).
 * Point features ``f = RGB/255 ⊕ normal ⊕ xyz`` (9 channels, seed §3.2).  Normals
-  are estimated from the noisy depth (``sensing.pointcloud.normals_from_depth``), as the
+  are estimated from the noisy depth (``sensing.pointcloud.normals_from_depth``'s stencil), as the
   detector will at run time; pixels without a normal get 0.
 * Voxelised at ``voxel_size`` = 5 mm (seed §3.2) with per-voxel mean features
   (:func:`simbench.learning.sparse_tensor.voxelize`).  ``voxel_xyz`` is the mean
@@ -72,7 +72,7 @@ from simbench.learning.grasp_head import (
     viewpoint_to_matrix,
 )
 from simbench.learning.sparse_tensor import SparseTensor, voxelize
-from simbench.sensing.pointcloud import normals_from_depth
+from simbench.sensing.pointcloud import normals_at_pixels
 
 __all__ = [
     "MODALITIES",
@@ -291,7 +291,9 @@ def build_input(
     colour = np.asarray(rgb).reshape(-1, 3)[pix].astype(np.float32) / 255.0
     # Normals from the NOISY depth, as a detector can compute them at run time (the
     # dataset's stored normals come from clean depth: privileged, and a train/test mismatch).
-    nrm = np.asarray(normals_from_depth(depth, K), dtype=np.float32).reshape(-1, 3)[pix]
+    # (normals_at_pixels = normals_from_depth's stencil at the sampled pixels only)
+    w = depth.shape[1]
+    nrm = normals_at_pixels(depth.astype(np.float64), K, pix // w, pix % w).astype(np.float32)
     feats = np.concatenate([colour, np.nan_to_num(nrm), pts], axis=1)
     for name, sl in MODALITIES.items():
         if name not in modalities:

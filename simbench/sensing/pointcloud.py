@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["depth_to_points", "depth_to_valid_points", "normals_from_depth", "pixel_rays",
-           "transform_points"]
+__all__ = ["depth_to_points", "depth_to_valid_points", "normals_at_pixels", "normals_from_depth",
+           "pixel_rays", "transform_points"]
 
 
 def _check_depth(depth: NDArray[np.floating]) -> NDArray[np.float64]:
@@ -97,6 +97,35 @@ def normals_from_depth(depth: NDArray[np.floating], K: NDArray[np.floating],
     flip = np.einsum("hwc,hwc->hw", n, pts) > 0
     n[flip] *= -1.0
     return n
+
+
+def normals_at_pixels(depth: NDArray[np.float64], K: NDArray[np.float64], rows: NDArray[np.intp], cols: NDArray[np.intp],
+                  window: int = 2, max_jump_m: float = 0.02) -> NDArray[np.float64]:
+    """Camera-frame unit normals at pixels ``(rows, cols)``, toward the camera; 0 if undefined.
+
+    The stencil of :func:`normals_from_depth` evaluated at the given pixels only (the whole
+    640×480 frame costs ~0.25–0.4 s here; detectors and the GA-Grasp input need a sample):
+    ``n ∝ (X(u+w) − X(u−w)) × (X(v+w) − X(v−w))``, undefined when a neighbour is outside
+    the image, invalid, or more than ``max_jump_m`` away in depth.
+    """
+    h, w = depth.shape
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    z0 = depth[rows, cols]
+
+    def point(r: NDArray[np.intp], c: NDArray[np.intp]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        z = np.where(inside, depth[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)], 0.0)
+        ok = inside & (z > 0) & (np.abs(z - z0) <= max_jump_m)
+        return np.stack([(c - cx) * z / fx, (r - cy) * z / fy, z], -1), ok
+
+    (pr, a), (pl, b) = point(rows, cols + window), point(rows, cols - window)
+    (pd, c), (pu, d) = point(rows + window, cols), point(rows - window, cols)
+    n = np.cross(pr - pl, pd - pu)
+    norm = np.linalg.norm(n, axis=1)
+    ok = a & b & c & d & (norm > 1e-12)
+    n = np.where(ok[:, None], n / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
+    X = np.stack([(cols - cx) * z0 / fx, (rows - cy) * z0 / fy, z0], -1)
+    return np.where((np.einsum("ni,ni->n", n, X) > 0)[:, None], -n, n)
 
 
 def transform_points(T: NDArray[np.floating], pts: NDArray[np.floating]) -> NDArray[np.float64]:
