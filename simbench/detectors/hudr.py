@@ -5,7 +5,8 @@ Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", A
 
 1. instance segmentation: :func:`simbench.hudr.segmentation.segment`, a classical stand-in
    for UOIS (no UOIS weights exist offline), which also fits the table plane;
-2. per instance, its points above the table (eq. 1 back-projection), voxel-downsampled to
+2. per instance, its points above the table (eq. 1 back-projection) except those at depth
+   jumps (flying pixels), voxel-downsampled to
    3 mm, DBSCAN (``eps`` 10 mm, ``min_pts`` 10; the paper gives no values) and the
    consistency check (:func:`simbench.hudr.planes.consistent_cluster`): one dominant
    cluster is kept, an inconsistent instance is split into its clusters;
@@ -70,7 +71,8 @@ class HUDRDetector(Detector):
             return GraspSet.empty()
         self.last_segmentation = seg
         up, d = seg.table_normal, seg.table_offset
-        above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0)
+        # Points above the table, without the depth-jump pixels (flying pixels, DESIGN §7).
+        above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0) & ~seg.depth_edges
         parts: list[Candidates] = []
         for i in range(seg.n_instances):
             for cluster in self._clusters(seg.points[(seg.labels == i) & above]):

@@ -9,7 +9,8 @@ long sides of the top rectangle. For the 2F-85 here each plane gives up to four 
 - each also turned by π about the approach (fingers swapped, the wrist camera moved to
   the other side of the hand);
 - pad centres 20 and 30 mm below the plane centre along the approach (antipodal's depths),
-  limited so the fingertips stay ≥ 8 mm above the table (the executor's clearance).
+  raised so the fingertips stay ≥ 6 mm above the table, as long as ≥ 12 mm of the 35 mm
+  pads still reach below the top (so objects ≥ 18 mm tall get grasps).
 
 Width: the paper's ``W`` is the rectangle's short side, which is the object's width only
 for its box-topped parts; for curved objects (a lying cylinder's top plane is a thin strip)
@@ -17,8 +18,8 @@ the opening must span the object itself, so ``width = max(W, extent) + 10 mm`` w
 ``extent`` is the object's spread along the closing axis within ±15 mm of the centre, the
 grasp is re-centred on that spread, and objects wider than 80 mm are skipped (2F-85 stroke
 85 mm, DESIGN §5; widths are clipped to 0.085). Score (ours; the paper has none):
-``support · cos(tilt) · margin`` with support = plane inliers / cluster points, tilt = angle
-between approach and the table's downward normal, margin = ``1 − 0.15·clip((w − 0.06)/0.02)``.
+``support · cos(tilt) · fit · factors`` with support = plane inliers / cluster points, tilt = angle
+between approach and the table's downward normal, fit = ``1 − 0.15·clip((w − 0.06)/0.02)``.
 """
 from __future__ import annotations
 
@@ -34,12 +35,18 @@ __all__ = ["Candidates", "plane_candidates"]
 
 FloatArray = NDArray[np.float64]
 PAD_DEPTHS = (0.02, 0.03)      # pad centre below the top surface (as simbench antipodal)
-TIP_CLEARANCE = 0.008          # fingertips above the table (as simbench antipodal)
+TIP_CLEARANCE = 0.006          # fingertips above the table (antipodal: 8 mm; the gripper
+                               # model's table test allows 3 mm)
+MIN_PAD_OVERLAP = 0.012        # pad length (of 35 mm) that must reach below the top (ours)
 WIDTH_MARGIN = 0.010
 MAX_OBJECT_WIDTH = 0.080
 ROUND_ASPECT = 1.3             # long/short side below which the top counts as round (ours)
 ROUND_TURNS_DEG = (-45.0, 45.0, 90.0)
-
+# (width margin, shift along the closing axis, score factor): wider and off-centre openings
+# (ours) for when a finger meets a neighbour or a part of the object outside its cluster;
+# a shift stays below half the margin, so both pads still start outside the object.
+_VARIANTS = ((WIDTH_MARGIN, 0.0, 1.0), (0.025, 0.0, 0.95), (0.025, -0.008, 0.9),
+             (0.025, 0.008, 0.9), (0.040, 0.0, 0.9), (0.040, -0.008, 0.85), (0.040, 0.008, 0.85))
 
 @dataclass(frozen=True)
 class Candidates:
@@ -87,26 +94,31 @@ def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: Fl
         span = max(plane_w, extent)
         if span > MAX_OBJECT_WIDTH:
             continue
-        width = min(span + WIDTH_MARGIN, geometry.max_opening)
         centre = pg.centre + 0.5 * (lo + hi) * y if extent > plane_w else pg.centre
         cos_tilt = float(-(x @ up))
         if cos_tilt <= 0.1:
             continue
         h_c = float(up @ centre + table_offset)
         d_lim = (h_c - TIP_CLEARANCE) / cos_tilt - geometry.pad_length / 2
-        depths = sorted({min(d, d_lim) for d in PAD_DEPTHS})
-        depths = [d for d in depths if d >= 0.008]
-        if not depths:
+        depths = np.array(sorted({min(d, d_lim) for d in PAD_DEPTHS}))
+        # The pads reach pad_length/2 + depth below the top surface along the approach.
+        depths = depths[depths + geometry.pad_length / 2 >= MIN_PAD_OVERLAP]
+        if depths.size == 0:
             continue
         R = np.stack([x, y, np.cross(x, y)], axis=1)
         # The same two-finger grasp turned by π about the approach puts the wrist camera
         # (off-axis on the hand, simbench.gripper_model) on the other side.
-        R = np.stack([R, R @ np.diag([1.0, -1.0, -1.0])])
-        margin = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
-        score = support * cos_tilt * margin * factor
-        n = 2 * len(depths)
-        out.append(Candidates(R=np.repeat(R, len(depths), 0), t=np.repeat(centre[None], n, 0),
-                              width=np.full(n, width),
-                              depth=np.tile(np.asarray(depths), 2) + geometry.pad_length / 2,
-                              score=np.full(n, score)))
+        R2 = np.stack([R, R @ np.diag([1.0, -1.0, -1.0])])
+        for margin_w, shift, penalty in _VARIANTS:
+            width = min(span + margin_w, geometry.max_opening)
+            if margin_w > WIDTH_MARGIN and width < span + margin_w:
+                continue                       # clipped: the same opening as a smaller margin
+            fit = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
+            score = support * cos_tilt * fit * factor * penalty
+            n = 2 * depths.size
+            out.append(Candidates(R=np.repeat(R2, depths.size, 0),
+                                  t=np.repeat((centre + shift * y)[None], n, 0),
+                                  width=np.full(n, width),
+                                  depth=np.tile(depths, 2) + geometry.pad_length / 2,
+                                  score=np.full(n, score)))
     return Candidates.concat(out)

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.hudr.planes import Plane, ransac_plane
+from simbench.hudr.planes import RANSAC_T, Plane, ransac_plane
 
 __all__ = ["PlaneGrasp", "corner_grasp", "plane_rectangle", "top_plane"]
 
@@ -94,28 +94,25 @@ def corner_grasp(corners: FloatArray, away: FloatArray) -> PlaneGrasp:
 
 
 def top_plane(points: FloatArray, up: FloatArray, rng: np.random.Generator,
-              max_tilt_deg: float = 45.0, tries: int = 3, min_inliers: int = 15) -> Plane | None:
-    """The object's top plane: RANSAC (n = 3, k = 1000, t = 3 mm), facing ``up``.
+              max_tilt_deg: float = 45.0, min_inliers: int = 15,
+              band: float = 0.02) -> Plane | None:
+    """The object's top plane: RANSAC (n = 3, k = 1000, t = 3 mm) facing ``up``.
 
-    The paper takes RANSAC's plane directly (its parts stand or lie with a flat face up);
-    seen from above, a side wall can win on curved or tall objects, so a plane tilted more
-    than ``max_tilt_deg`` from ``up`` has its inliers removed and RANSAC runs again, at
-    most ``tries`` times. The normal is returned pointing along ``up``.
+    The paper runs RANSAC on the whole object (its parts stand or lie with a flat face up).
+    On curved, hollow or tall objects seen from above a side wall, an inner wall or a chord
+    through a lying cylinder can win, so (ours) RANSAC sees only the top ``band`` (20 mm) of
+    the object — points with ``up·p`` within ``band`` of its 98th percentile — and discards
+    hypotheses tilted more than ``max_tilt_deg`` from ``up``. Inliers are reported over all
+    ``points``; the normal points along ``up``. None below ``min_inliers`` inliers.
     """
     P = np.asarray(points, dtype=np.float64)
-    left = np.arange(len(P))
-    cos_max = np.cos(np.deg2rad(max_tilt_deg))
-    for _ in range(tries):
-        if left.size < min_inliers:
-            return None
-        plane = ransac_plane(P[left], rng)
-        if plane is None or plane.inliers.size < min_inliers:
-            return None
-        n, d = plane.normal, plane.offset
-        if n @ up < 0:
-            n, d = -n, -d
-        if n @ up >= cos_max:
-            inl = np.flatnonzero(np.abs(P @ n + d) < 0.003)
-            return Plane(normal=n, offset=d, inliers=inl, sum_distance=plane.sum_distance)
-        left = np.delete(left, plane.inliers)
-    return None
+    if len(P) < min_inliers:
+        return None
+    s = P @ up
+    top = P[s >= np.percentile(s, 98) - band]
+    plane = ransac_plane(top, rng, axis=up, max_angle_deg=max_tilt_deg)
+    if plane is None or plane.inliers.size < min_inliers:
+        return None
+    n, d = (plane.normal, plane.offset) if plane.normal @ up >= 0 else (-plane.normal, -plane.offset)
+    inl = np.flatnonzero(np.abs(P @ n + d) < RANSAC_T)
+    return Plane(normal=n, offset=d, inliers=inl, sum_distance=plane.sum_distance)

@@ -6,7 +6,9 @@ detector on the frame *without* its ground truth, and only then scores them with
 
 - per object, the best IoU of a predicted instance; *matched* when ≥ 0.5;
 - grasps per frame, and the share whose centre lies within 2 cm of a visible object
-  surface point (clean depth, ``tests/frames.fraction_on_objects``'s rule);
+  surface point (clean depth, ``tests/frames.fraction_on_objects``'s rule; a grasp across
+  a cup's rim has its centre in the air inside the cup and fails this rule);
+- objects *covered*: the share of objects onto whose mask some grasp centre projects;
 - wall time of ``detect`` per frame.
 
 This module imports the simulator (it renders); the detector modules never do.
@@ -67,6 +69,21 @@ def on_objects(t: np.ndarray, obs: Observation, radius: float = 0.02) -> np.ndar
     return d2 <= radius * radius
 
 
+def covered(t: np.ndarray, obs: Observation) -> np.ndarray:
+    """Per visible object, whether some grasp centre ``t`` (N, 3) projects onto its mask."""
+    priv = obs.privileged
+    assert priv is not None
+    seg = priv.segmentation
+    ids = [i for i in priv.object_ids if np.any(seg == i)]
+    if len(t) == 0:
+        return np.zeros(len(ids), dtype=bool)
+    K = obs.K
+    u = np.clip(np.round(K[0, 0] * t[:, 0] / t[:, 2] + K[0, 2]).astype(int), 0, seg.shape[1] - 1)
+    v = np.clip(np.round(K[1, 1] * t[:, 1] / t[:, 2] + K[1, 2]).astype(int), 0, seg.shape[0] - 1)
+    hit = set(seg[v, u].tolist())
+    return np.array([i in hit for i in ids], dtype=bool)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--track", default="general", help="table4 track")
@@ -75,7 +92,7 @@ def main(argv: list[str] | None = None) -> None:
     a, _, b = args.scenes.partition("-")
     scenes = range(int(a), int(b or a) + 1)
     det = HUDRDetector()
-    all_iou, all_on, times, counts = [], [], [], []
+    all_iou, all_on, all_cov, times, counts = [], [], [], [], []
     for s in scenes:
         obs = render(args.track, s)
         det.reset(0)
@@ -86,17 +103,19 @@ def main(argv: list[str] | None = None) -> None:
         seg = det.last_segmentation
         iou = best_ious(seg.labels, obs) if seg is not None else np.zeros(0)
         on = on_objects(gs.array[:, 13:16], obs)
+        cov = covered(gs.array[:, 13:16], obs)
+        all_cov.append(cov)
         all_iou.append(iou)
         all_on.append(on)
         times.append(dt)
         counts.append(len(gs))
         print(f"{args.track} scene {s}: objects {len(iou)}, matched@0.5 {np.sum(iou >= 0.5)}, "
               f"mean IoU {iou.mean():.2f}, instances {seg.n_instances if seg else 0}, "
-              f"grasps {len(gs)}, on objects {on.mean() if on.size else float('nan'):.2f}, "
+              f"grasps {len(gs)}, covered {cov.sum()}/{cov.size}, on objects {on.mean() if on.size else float('nan'):.2f}, "
               f"detect {dt:.2f} s", flush=True)
-    iou, on = np.concatenate(all_iou), np.concatenate(all_on)
+    iou, on, cov = np.concatenate(all_iou), np.concatenate(all_on), np.concatenate(all_cov)
     print(f"{args.track} total: objects {iou.size}, matched@0.5 {np.mean(iou >= 0.5):.3f}, "
-          f"mean best IoU {iou.mean():.3f}, grasps/frame {np.mean(counts):.1f}, "
+          f"mean best IoU {iou.mean():.3f}, covered {cov.mean():.3f}, grasps/frame {np.mean(counts):.1f}, "
           f"on objects {on.mean() if on.size else float('nan'):.3f}, "
           f"detect median {np.median(times):.2f} s (max {np.max(times):.2f})")
 

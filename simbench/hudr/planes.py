@@ -126,13 +126,15 @@ def _distinct_triples(n: int, k: int, rng: np.random.Generator) -> NDArray[np.in
 
 
 def ransac_plane(points: FloatArray, rng: np.random.Generator, k: int = RANSAC_K,
-                 t: float = RANSAC_T, batch: int = 250) -> Plane | None:
+                 t: float = RANSAC_T, batch: int = 250, axis: FloatArray | None = None,
+                 max_angle_deg: float = 90.0) -> Plane | None:
     """The paper's Algorithm 2: best of ``k`` 3-point plane hypotheses.
 
     Hypothesis ``i`` through ``p1, p2, p3``: ``n = (p2 − p1) × (p3 − p1) / ‖·‖``,
     ``d = −n·p1``; inliers are the points with ``|n·p + d| < t``. The best hypothesis has
     the most inliers; equal counts go to the smaller sum of inlier distances. Collinear
-    samples (‖n‖ < 1e-12) are skipped. The three sample points are counted as inliers
+    samples (‖n‖ < 1e-12) are skipped, and so (ours, optional) are hypotheses whose normal is
+    more than ``max_angle_deg`` from ``axis``. The three sample points are counted as inliers
     (distance 0); the paper leaves them out, which shifts every count by the same 3.
     Returns None for fewer than 3 points or when every sample is degenerate.
     """
@@ -148,6 +150,8 @@ def ransac_plane(points: FloatArray, rng: np.random.Generator, k: int = RANSAC_K
         norm = np.linalg.norm(n, axis=1)
         ok = norm > 1e-12
         n = n / np.where(ok, norm, 1.0)[:, None]
+        if axis is not None:
+            ok &= np.abs(n @ axis) >= np.cos(np.deg2rad(max_angle_deg))
         d = -np.einsum("ij,ij->i", n, a)
         dist = np.abs(P @ n.T + d)                                # (N, B)
         inl = dist < t

@@ -65,7 +65,8 @@ class SegmenterConfig:
 class Segmentation:
     """Instance labels ``(H, W)`` int32 (−1 = none), table plane ``n·p + d`` (camera frame,
     ``n`` toward the camera), heights above the table ``(H, W)`` (0 where depth is missing),
-    camera-frame points ``(H, W, 3)``, and which instances came from glass evidence."""
+    camera-frame points ``(H, W, 3)``, which instances came from glass evidence, and the
+    depth-jump pixels (where the sensor's flying pixels are)."""
 
     labels: NDArray[np.int32]
     table_normal: FloatArray
@@ -73,6 +74,7 @@ class Segmentation:
     heights: FloatArray
     points: FloatArray
     glass: NDArray[np.bool_]
+    depth_edges: NDArray[np.bool_]
 
     @property
     def n_instances(self) -> int:
@@ -265,8 +267,8 @@ def segment(rgb: NDArray[np.uint8], depth: NDArray[np.float32], K: FloatArray,
     n, d = table
     h = np.where(valid, P @ n + d, 0.0)
     grey = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
-    edges = _depth_edges(z, cfg.depth_jump)
-    edges |= cv2.Canny(cv2.GaussianBlur(grey, (5, 5), 0), cfg.canny_low, cfg.canny_high) > 0
+    jumps = _depth_edges(z, cfg.depth_jump)
+    edges = jumps | cv2.Canny(cv2.GaussianBlur(grey, (5, 5), 0), cfg.canny_low, cfg.canny_high) > 0
     above = valid & (h > cfg.min_height)
     dep_lab, n_dep = _components(above & ~edges, cfg.min_area)
 
@@ -314,4 +316,4 @@ def segment(rgb: NDArray[np.uint8], depth: NDArray[np.float32], K: FloatArray,
         labels = _merge_parts(labels, z, h, rgb, cfg)
     glass_flags = [glass_flags[k] for k in _first_members(labels, len(glass_flags))]
     return Segmentation(labels=labels, table_normal=n, table_offset=float(d), heights=h,
-                        points=P, glass=np.asarray(glass_flags, dtype=bool))
+                        points=P, glass=np.asarray(glass_flags, dtype=bool), depth_edges=jumps)
