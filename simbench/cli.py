@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -87,7 +88,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {out} is a file, not a folder")
     cfg = _run_config(args, out)
     if out is None:
-        out = Path("runs") / f"{cfg.detector.replace(':', '_')}-{cfg.suite.name}"
+        safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", cfg.detector).strip("_")  # "a:B[w=x/y]" -> one name
+        out = Path("runs") / f"{safe}-{cfg.suite.name}"
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out {out} is a file, not a folder")
     try:

@@ -160,3 +160,17 @@ def test_not_a_detector_is_rejected(clean_registry) -> None:
 def test_real_registry_lists_without_error() -> None:
     for name, desc in list_detectors():  # built-ins written later, or none yet
         assert name and isinstance(desc, str)
+
+
+def test_detector_spec_options() -> None:
+    from simbench.detectors.registry import UnknownDetectorError, parse_spec, split_specs
+
+    assert parse_spec("antipodal") == ("antipodal", {})
+    assert parse_spec("ga_grasp[weights=runs/x/model.pt; per_seed=2; fast=True]") == (
+        "ga_grasp", {"weights": "runs/x/model.pt", "per_seed": 2, "fast": True})
+    assert split_specs("oracle,antipodal[n_seeds=50;mu=0.4],random") == [
+        "oracle", "antipodal[n_seeds=50;mu=0.4]", "random"]
+    det = get_detector("antipodal[n_seeds=50]")
+    assert det.n_seeds == 50
+    with pytest.raises(UnknownDetectorError, match="expected key=value"):
+        parse_spec("antipodal[n_seeds]")

@@ -50,7 +50,7 @@ def cmd_dataset_generate(args: argparse.Namespace) -> int:
 def cmd_eval_ap(args: argparse.Namespace) -> int:
     """GraspNet AP of detectors on a dataset split, printed in the layout of seed 000 Table 1."""
     from simbench.dataset.ap import evaluate_dataset, format_table
-    from simbench.detectors.registry import UnknownDetectorError
+    from simbench.detectors.registry import UnknownDetectorError, split_specs
     from simbench.policies import MissingWeightsError
 
     root = Path(args.data)
@@ -59,7 +59,7 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
     tracks = None if args.track == "all" else (args.track,)
     results: list[Any] = []
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if args.verbose else None
-    for name in [d for d in args.detector.split(",") if d]:
+    for name in split_specs(args.detector):
         try:
             results += evaluate_dataset(name, root, split=args.split, tracks=tracks,
                                         max_scenes=args.max_scenes, max_views=args.max_views,

@@ -8,6 +8,11 @@
    ``pyproject.toml``: ``[project.entry-points."simbench.detectors"] mine = "pkg.mod:MyDet"``;
 3. ``"package.module:ClassName"``: import the module, take the attribute.
 
+Options may ride in the spec as ``NAME[key=value;key=value]`` (e.g.
+``ga_grasp[weights=runs/x/model.pt]``), so one string names a configured detector everywhere
+(the CLI, the run manifest, spawned workers). Values are Python literals when they parse as
+one (``2``, ``0.5``, ``True``), else strings; explicit ``**kwargs`` win over spec options.
+
 The resolved class (or factory) is called with ``**kwargs``; the result must satisfy
 :class:`~simbench.detectors.base.DetectorLike`. Unknown specs raise
 :class:`UnknownDetectorError` naming the known detectors.
@@ -15,6 +20,7 @@ The resolved class (or factory) is called with ``**kwargs``; the result must sat
 
 from __future__ import annotations
 
+import ast
 import importlib
 import os
 import sys
@@ -30,6 +36,8 @@ __all__ = [
     "register",
     "get_detector",
     "list_detectors",
+    "parse_spec",
+    "split_specs",
 ]
 
 ENTRY_POINT_GROUP = "simbench.detectors"
@@ -144,8 +152,44 @@ def _resolve(spec: str) -> Callable[..., Any]:
     return obj  # type: ignore[no-any-return]
 
 
+def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """Split ``NAME[key=value;...]`` into ``NAME`` and its options (module docstring)."""
+    spec = spec.strip()
+    if not spec.endswith("]") or "[" not in spec:
+        return spec, {}
+    base, _, body = spec[:-1].partition("[")
+    options: dict[str, Any] = {}
+    for item in filter(None, (x.strip() for x in body.split(";"))):
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip().isidentifier():
+            raise UnknownDetectorError(f"bad detector option {item!r} in {spec!r}: expected key=value")
+        try:
+            value: Any = ast.literal_eval(text.strip())
+        except (ValueError, SyntaxError):
+            value = text.strip()
+        options[key.strip()] = value
+    return base.strip(), options
+
+
+def split_specs(text: str) -> list[str]:
+    """Split a comma-separated list of specs, ignoring commas inside ``[...]`` options."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += (ch == "[") - (ch == "]")
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    return [s.strip() for s in out if s.strip()]
+
+
 def get_detector(spec: str, **kwargs: Any) -> DetectorLike:
-    """Instantiate the detector ``spec`` (built-in name, plugin name, or ``module:Class``)."""
+    """Instantiate the detector ``spec`` (built-in name, plugin name, or ``module:Class``,
+    optionally with ``[key=value;...]`` options)."""
+    spec, options = parse_spec(spec)
+    kwargs = {**options, **kwargs}
     factory = _resolve(spec)
     if not callable(factory):
         raise TypeError(f"detector {spec!r} resolved to non-callable {factory!r}")
