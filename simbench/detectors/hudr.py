@@ -14,8 +14,8 @@ Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", A
    corner rectangle and the paper's ``V = V_ab × V_ac``, θ, W
    (:mod:`simbench.hudr.grasp_from_plane`), then 2F-85 candidates
    (:mod:`simbench.hudr.candidates`);
-4. :func:`simbench.gripper_model.collision_free` against the observed cloud and the table,
-   grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+4. :func:`simbench.gripper_model.collision_free` against the observed cloud, the glass
+   instances' stand-in columns (:mod:`simbench.hudr.glass`) and the table, grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
 
 The paper's five-frame intersection pool needs several frames of a static scene; the
 harness gives one frame per attempt, so it is left out.
@@ -32,6 +32,7 @@ from simbench.detectors.registry import register
 from simbench.grasps import GraspSet
 from simbench.gripper_model import DEFAULT_GEOMETRY, GripperGeometry, collision_free
 from simbench.hudr.candidates import Candidates, plane_candidates
+from simbench.hudr.glass import glass_columns
 from simbench.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
 from simbench.hudr.planes import consistent_cluster, dbscan, voxel_downsample
 from simbench.hudr.segmentation import Segmentation, SegmenterConfig, segment
@@ -73,6 +74,8 @@ class HUDRDetector(Detector):
         up, d = seg.table_normal, seg.table_offset
         # Points above the table, without the depth-jump pixels (flying pixels, DESIGN §7).
         above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0) & ~seg.depth_edges
+        K = np.asarray(obs.K, dtype=np.float64)
+        columns, _ = glass_columns(seg, K, above)
         parts: list[Candidates] = []
         for i in range(seg.n_instances):
             for cluster in self._clusters(seg.points[(seg.labels == i) & above]):
@@ -85,7 +88,7 @@ class HUDRDetector(Detector):
         C = Candidates.concat(parts)
         if len(C.score) == 0:
             return GraspSet.empty()
-        return self._filter(obs, seg, above, C)
+        return self._filter(obs, np.vstack([seg.points[above], columns]), seg, C)
 
     def _clusters(self, pts: FloatArray) -> list[FloatArray]:
         """DBSCAN + consistency check on one instance's points (camera frame)."""
@@ -96,11 +99,11 @@ class HUDRDetector(Detector):
         _, clusters = consistent_cluster(labels, self.min_cluster)
         return [pts[c] for c in clusters]
 
-    def _filter(self, obs: Observation, seg: Segmentation, above: NDArray[np.bool_],
+    def _filter(self, obs: Observation, scene: FloatArray, seg: Segmentation,
                 C: Candidates) -> GraspSet:
-        """Collision check in the world frame, grasp NMS, camera-frame GraspSet."""
+        """Collision check against ``scene`` (camera frame) and the table in the world
+        frame, grasp NMS, camera-frame GraspSet."""
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
-        scene = seg.points[above]
         if len(scene) == 0:
             return GraspSet.empty()
         scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]

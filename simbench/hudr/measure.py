@@ -9,7 +9,8 @@ detector on the frame *without* its ground truth, and only then scores them with
   surface point (clean depth, ``tests/frames.fraction_on_objects``'s rule; a grasp across
   a cup's rim has its centre in the air inside the cup and fails this rule);
 - objects *covered*: the share of objects onto whose mask some grasp centre projects;
-- wall time of ``detect`` per frame.
+- wall and CPU (process) time of ``detect`` per frame; the first frame includes one-off
+  library start-up.
 
 This module imports the simulator (it renders); the detector modules never do.
 """
@@ -92,13 +93,13 @@ def main(argv: list[str] | None = None) -> None:
     a, _, b = args.scenes.partition("-")
     scenes = range(int(a), int(b or a) + 1)
     det = HUDRDetector()
-    all_iou, all_on, all_cov, times, counts = [], [], [], [], []
+    all_iou, all_on, all_cov, times, cpus, counts = [], [], [], [], [], []
     for s in scenes:
         obs = render(args.track, s)
         det.reset(0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         gs = det.detect(dataclasses.replace(obs, privileged=None))
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         gs.validate()
         seg = det.last_segmentation
         iou = best_ious(seg.labels, obs) if seg is not None else np.zeros(0)
@@ -108,16 +109,18 @@ def main(argv: list[str] | None = None) -> None:
         all_iou.append(iou)
         all_on.append(on)
         times.append(dt)
+        cpus.append(cpu)
         counts.append(len(gs))
         print(f"{args.track} scene {s}: objects {len(iou)}, matched@0.5 {np.sum(iou >= 0.5)}, "
               f"mean IoU {iou.mean():.2f}, instances {seg.n_instances if seg else 0}, "
               f"grasps {len(gs)}, covered {cov.sum()}/{cov.size}, on objects {on.mean() if on.size else float('nan'):.2f}, "
-              f"detect {dt:.2f} s", flush=True)
+              f"detect {dt:.2f} s ({cpu:.2f} s CPU)", flush=True)
     iou, on, cov = np.concatenate(all_iou), np.concatenate(all_on), np.concatenate(all_cov)
     print(f"{args.track} total: objects {iou.size}, matched@0.5 {np.mean(iou >= 0.5):.3f}, "
           f"mean best IoU {iou.mean():.3f}, covered {cov.mean():.3f}, grasps/frame {np.mean(counts):.1f}, "
           f"on objects {on.mean() if on.size else float('nan'):.3f}, "
-          f"detect median {np.median(times):.2f} s (max {np.max(times):.2f})")
+          f"detect median {np.median(times):.2f} s wall (max {np.max(times):.2f}), "
+          f"{np.median(cpus):.2f} s CPU")
 
 
 if __name__ == "__main__":

@@ -105,8 +105,9 @@ def fit_table(points: FloatArray, rng: np.random.Generator,
         return None
     n, d = fit_plane_lsq(sub[plane.inliers])
     n, d = (n, d) if d > 0 else (-n, -d)
-    near = np.abs(P @ n + d) < RANSAC_T
-    n, d = fit_plane_lsq(P[near])
+    Q = P[:: max(1, len(P) // 50000)]          # ≤ ~50k points for the final fit
+    near = np.abs(Q @ n + d) < RANSAC_T
+    n, d = fit_plane_lsq(Q[near])
     return (n, d) if d > 0 else (-n, -d)
 
 
@@ -209,13 +210,16 @@ def _merge_parts(labels: NDArray[np.int32], z: FloatArray, h: FloatArray,
     m = int(labels.max()) + 1
     if m <= 1:
         return labels
-    lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB).astype(np.float64)
     idx = np.arange(m)
     flat = labels.ravel()
     on = flat >= 0
     area = np.bincount(flat[on], minlength=m).astype(np.float64)
-    chroma = np.stack([np.bincount(flat[on], lab[..., c].ravel()[on], minlength=m)
-                       for c in (1, 2)], 1) / np.maximum(area, 1)[:, None]
+    # Chroma (Lab a, b) of each instance's mean colour: only M colours are converted.
+    mean_rgb = np.stack([np.bincount(flat[on], rgb[..., c].ravel()[on].astype(np.float64),
+                                     minlength=m) for c in range(3)], 1)
+    mean_rgb /= np.maximum(area, 1)[:, None]
+    lab = cv2.cvtColor(mean_rgb.astype(np.float32)[:, None] / 255.0, cv2.COLOR_RGB2LAB)[:, 0]
+    chroma = lab[:, 1:].astype(np.float64)
     mean_h = np.bincount(flat[on], h.ravel()[on], minlength=m) / np.maximum(area, 1)
     parent = idx.copy()
 
@@ -266,7 +270,10 @@ def segment(rgb: NDArray[np.uint8], depth: NDArray[np.float32], K: FloatArray,
         return None
     n, d = table
     h = np.where(valid, P @ n + d, 0.0)
-    grey = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
+    # ITU-R BT.601 luma, as cv2.COLOR_RGB2GRAY (cv2's threaded colour conversion is slow on
+    # a busy machine).
+    grey = np.clip(np.asarray(rgb, np.float32) @ np.float32([0.299, 0.587, 0.114]) + 0.5,
+                   0, 255).astype(np.uint8)
     jumps = _depth_edges(z, cfg.depth_jump)
     edges = jumps | cv2.Canny(cv2.GaussianBlur(grey, (5, 5), 0), cfg.canny_low, cfg.canny_high) > 0
     above = valid & (h > cfg.min_height)
