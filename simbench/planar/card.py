@@ -21,14 +21,14 @@ PAPERS = {
 
 SIMPLIFIED = {
     "ggcnn": [
-        "architecture as the paper (62 420 parameters); 2×2 output convs on a 1-px pad",
+        "architecture as the paper (62 420 parameters, 2×2 output convs)",
         "trained on simbench's offline dataset (docs/dataset.md), not Cornell/Jacquard: "
         "rectangles come from 6-DoF labels within 30° of the optical axis "
         "(simbench/planar/rectangles.py), views within 40° of vertical",
         "input: the largest centred square (480²) resized to 300² (seed 003 §4.2.3), not a "
         "300 × 300 pixel crop",
         "augmentation: flips only (the paper: random rotations and zooms)",
-        "a few minutes of single-thread CPU training (the paper: 50 epochs on a GPU)",
+        "a few minutes of single-thread CPU training, batch 4 (seed 003: batch 8–64, 50 epochs, GPU)",
     ],
     "grconvnet": [
         "width reduced for CPU: C channels instead of the paper's 32 (see config)",
@@ -36,8 +36,8 @@ SIMPLIFIED = {
         "rectangles come from 6-DoF labels within 30° of the optical axis "
         "(simbench/planar/rectangles.py), views within 40° of vertical",
         "input RGB-D: the largest centred square (480²) resized to 224² (seed 003 §4.2.3)",
-        "augmentation: flips only; no dropout",
-        "a few minutes of single-thread CPU training (the paper: GPU, many epochs)",
+        "augmentation: flips only; no dropout; loss smooth L1 as the paper",
+        "a few minutes of single-thread CPU training, batch 4 (the paper: GPU, many epochs)",
     ],
 }
 
@@ -71,7 +71,7 @@ measured by this run.
 | field | value |
 |---|---|
 | data | `{settings['data_dir']}` (split `train`, complete scenes at training time: {settings['train_views']} steep views) |
-| steps | {steps} (batch size {settings['batch_size']}) |
+| steps | {steps} (batch size {settings['batch_size']}, training window {settings.get('window') or 'whole input'}) |
 | optimiser | Adam, constant lr {settings['lr']} |
 | seed | {settings['seed']} |
 | device | cpu, 1 thread ({platform.processor() or platform.machine()}) |

@@ -11,8 +11,12 @@ from simbench.cli_types import positive_int
 
 __all__ = ["add_train_command", "cmd_train_planar"]
 
-DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 16}   # GR-ConvNet width-reduced for CPU (paper 32)
-DEFAULT_BATCH = {"ggcnn": 8, "grconvnet": 8}        # seed 003 §4.1.3: default batch size 8
+# GR-ConvNet width-reduced for a few CPU minutes: C = 8 (the paper's C = 32, 16× the
+# parameters) trains ≈ 2× faster per image than C = 16 on one core (measured here).
+DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 8}
+# Seed 003 §4.1.3's default batch is 8 (16 best on GraspNet); 4 here doubles the number of
+# updates in a CPU budget of a few minutes.
+DEFAULT_BATCH = {"ggcnn": 4, "grconvnet": 4}
 
 
 def _usage(message: str) -> int:
@@ -51,7 +55,7 @@ def cmd_train_planar(args: argparse.Namespace) -> int:
         res = train(data, out, cfg, steps=args.steps,
                     batch_size=args.batch_size or DEFAULT_BATCH[args.model], lr=args.lr,
                     seed=args.seed, checkpoint_every=args.checkpoint_every,
-                    time_limit=args.time_limit, log=log)
+                    time_limit=args.time_limit, window=args.window, log=log)
     except ValueError as exc:
         return _usage(str(exc))
     held = (f"; test top-1 hit {100 * res.eval['top1_hit']:.1f} % on {int(res.eval['views'])} views"
@@ -77,6 +81,9 @@ def add_train_command(tsub: Any) -> None:
         if model == "grconvnet":  # GG-CNN's filter counts are fixed by the paper
             p.add_argument("--channels", type=positive_int, default=None,
                            help=f"network width C (default {DEFAULT_CHANNELS[model]}; paper 32)")
+        p.add_argument("--window", type=positive_int, default=None,
+                       help="train on random WINDOW² squares of the input (fully convolutional "
+                            "nets; cheaper steps); default the whole input")
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         p.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads (default 1)")
         p.add_argument("--time-limit", type=_positive_float, default=None,

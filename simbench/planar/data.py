@@ -11,7 +11,10 @@ of the view's labels near the optical axis, visibility checked against the clean
 Samples are built once, on first use, and kept in memory as float16 (≈ 0.9 MB a view at 300²).
 Augmentation (GG-CNN trained with random rotations and zooms; here the exact, interpolation-
 free subset): horizontal and vertical flips. A flip mirrors the image, so θ → −θ:
-``sin 2θ`` changes sign, ``cos 2θ`` and the width do not.
+``sin 2θ`` changes sign, ``cos 2θ`` and the width do not. Training may also cut a random
+square window out of the (already normalised) input and its targets: both nets are fully
+convolutional, so a window costs its share of the pixels and the net still runs on the
+whole crop at test time.
 """
 from __future__ import annotations
 
@@ -111,10 +114,16 @@ class PlanarViewDataset:
             self.n_labels[i] = n
         return self._cache[i]
 
-    def get(self, i: int, flip_code: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sample ``i`` flipped by ``flip_code`` (bit 0: horizontal, bit 1: vertical)."""
+    def get(self, i: int, flip_code: int = 0,
+            window: tuple[int, int, int] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sample ``i`` flipped by ``flip_code`` (bit 0: horizontal, bit 1: vertical), cut to
+        ``window = (row, col, side)`` of the full input when given (before the flips)."""
         c = self._load(i)
-        x, y = c.x.astype(np.float32), c.y.astype(np.float32)
+        x, y = c.x, c.y
+        if window is not None:
+            r, col, side = window
+            x, y = x[:, r:r + side, col:col + side], y[:, r:r + side, col:col + side]
+        x, y = x.astype(np.float32), y.astype(np.float32)
         sign = 1.0
         if flip_code & 1:
             x, y, sign = x[:, :, ::-1], y[:, :, ::-1], -sign

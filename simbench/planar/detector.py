@@ -5,6 +5,10 @@
 peaks of the smoothed Q map (NMS window ``2·min_distance+1`` crop pixels, Q > ``threshold``,
 at most ``max_grasps``) → 6-DoF grasps along the optical axis, camera frame. The returned set
 is validated (:meth:`GraspSet.validate`). Never reads ``obs.privileged``; never imports MuJoCo.
+
+The forward pass runs on ``threads`` torch threads (default 1: the benchmark runs episodes in
+parallel workers, and on a loaded 2-core machine one thread was 10× faster than torch's
+default of 2 for GR-ConvNet — 0.4 s vs 4.2 s a frame, measured here); ``None`` keeps torch's.
 """
 from __future__ import annotations
 
@@ -40,7 +44,7 @@ class PlanarDetector(Detector):
     arch: ClassVar[str] = ""
 
     def __init__(self, weights: str | Path | None = None, threshold: float = 0.1,
-                 min_distance: int = 5, max_grasps: int = 50, threads: int | None = None) -> None:
+                 min_distance: int = 5, max_grasps: int = 50, threads: int | None = 1) -> None:
         path = Path(weights) if weights is not None else policy_path(self.arch)
         self.net, self.cfg = load_net(path)
         if self.cfg.arch != self.arch:

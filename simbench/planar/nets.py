@@ -6,15 +6,14 @@ Both output ``(B, 4, S, S)``: quality Q, cos 2θ, sin 2θ and width/150 (the GG-
 **GG-CNN** (Morrison, Corke, Leitner, "Closing the Loop for Robotic Grasping", RSS 2018,
 Fig. 2): depth 300 × 300 → conv 9×9/3 (32) → conv 5×5/2 (16) → conv 3×3/2 (8) → transposed
 conv 3×3/2 (8) → 5×5/2 (16) → 9×9/3 (32), ReLU after each, then one linear output conv per
-map. Paddings here are chosen so that 300 → 100 → 50 → 25 → 50 → 100 → 300 exactly; the
-output convs are 2×2 (as the authors' released model) on a one-pixel right/bottom pad so the
-size stays 300. ≈ 62 k parameters (the paper: 62 420).
+map. Paddings are chosen so that 300 → 100 → 50 → 25 → 50 → 100 → 301; 2×2 output convs
+then give 300 × 300: 62 420 parameters, the paper's count.
 
 **GR-ConvNet** (Kumra, Joshi, Sahin, "Antipodal Robotic Grasping using Generative Residual
 Convolutional Neural Network", IROS 2020, Fig. 2): n-channel 224 × 224 (RGB-D: 4) → conv 9×9/1
 (C) → conv 4×4/2 (2C) → conv 4×4/2 (4C), batch norm + ReLU each → 5 residual blocks (two 3×3
 convs of 4C with batch norm, identity skip) → transposed conv 4×4/2 (2C) → 4×4/2 (C) → 9×9/1
-(C) → 2×2 output convs. The paper's C = 32 (≈ 1.9 M parameters); ``channels`` sets C, the
+(C) → 2×2 output convs; 224 → 112 → 56 → 112 → 225 → 225 → 224. The paper's C = 32 (≈ 1.9 M parameters); ``channels`` sets C, the
 shipped CPU model uses a reduced C (see its model card).
 """
 from __future__ import annotations
@@ -22,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 __all__ = ["NetConfig", "GGCNN", "GRConvNet", "build_net", "INPUT_SIZE"]
@@ -46,15 +44,15 @@ class NetConfig:
 
 
 class _Heads(nn.Module):
-    """Four linear 2×2 output convs on a right/bottom-padded feature map (size preserved)."""
+    """The four linear 2×2 output convs (Q, cos 2θ, sin 2θ, width) as one 4-channel conv —
+    the same function and parameters as four 1-channel convs. Input (S+1)², output S²."""
 
     def __init__(self, c: int) -> None:
         super().__init__()
-        self.convs = nn.ModuleList(nn.Conv2d(c, 1, kernel_size=2) for _ in range(N_OUT))
+        self.conv = nn.Conv2d(c, N_OUT, kernel_size=2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = F.pad(x, (0, 1, 0, 1), mode="replicate")
-        return torch.cat([conv(x) for conv in self.convs], dim=1)
+        return self.conv(x)
 
 
 class GGCNN(nn.Module):
@@ -72,7 +70,8 @@ class GGCNN(nn.Module):
             nn.ReLU(inplace=True),
             nn.ConvTranspose2d(f[2], f[1], 5, stride=2, padding=2, output_padding=1),
             nn.ReLU(inplace=True),
-            nn.ConvTranspose2d(f[1], f[0], 9, stride=3, padding=3), nn.ReLU(inplace=True),
+            nn.ConvTranspose2d(f[1], f[0], 9, stride=3, padding=3, output_padding=1),
+            nn.ReLU(inplace=True),
         )
         self.heads = _Heads(f[0])
 
@@ -110,7 +109,7 @@ class GRConvNet(nn.Module):
         self.res = nn.Sequential(*[_Residual(4 * c) for _ in range(5)])
         self.up = nn.Sequential(
             _cbr(nn.ConvTranspose2d(4 * c, 2 * c, 4, stride=2, padding=1), 2 * c),
-            _cbr(nn.ConvTranspose2d(2 * c, c, 4, stride=2, padding=1), c),
+            _cbr(nn.ConvTranspose2d(2 * c, c, 4, stride=2, padding=1, output_padding=1), c),
             nn.ConvTranspose2d(c, c, 9, padding=4),
         )
         self.heads = _Heads(c)

@@ -9,8 +9,9 @@
   found Adam better than SGD for GG-CNN on GraspNet);
 * deterministic: ``torch.manual_seed(seed)`` before the model is built; the views of step t
   are consecutive slices of per-epoch permutations ``default_rng(seed + epoch)`` and each
-  sample's flip is a function of ``(seed, step, slot)``, so a resumed run sees the same
-  batches as an uninterrupted one;
+  sample's flip and training window (``window``: a random ``window²`` square of the input,
+  :mod:`simbench.planar.data`; None = the whole input) are a function of
+  ``(seed, step, slot)``, so a resumed run sees the same batches as an uninterrupted one;
 * ``out/train_log.csv``, one row per step, appended at once:
   ``step, loss, l_q, l_cos, l_sin, l_width, lr, wall_s``;
 * ``out/checkpoint.pt`` (model, optimiser, step, config, settings, wall time) written
@@ -68,6 +69,17 @@ def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
     return out
 
 
+def _augment(seed: int, step: int, slot: int, size: int,
+             window: int | None) -> tuple[int, tuple[int, int, int] | None]:
+    """Flip code and window of batch slot ``slot`` of ``step``: a function of those only."""
+    h = zlib.crc32(f"{seed}:{step}:{slot}".encode())
+    if window is None or window >= size:
+        return h % 4, None
+    rng = np.random.default_rng(h)
+    r, c = rng.integers(0, size - window + 1, size=2)
+    return h % 4, (int(r), int(c), window)
+
+
 def map_losses(pred: torch.Tensor, target: torch.Tensor, arch: str) -> dict[str, torch.Tensor]:
     """Per-map losses (MSE for GG-CNN, smooth L1 for GR-ConvNet) and their sum ``loss``."""
     fn = F.mse_loss if arch == "ggcnn" else F.smooth_l1_loss
@@ -99,7 +111,7 @@ def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
 
 def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int = 1000,
           batch_size: int = 8, lr: float = 1e-3, seed: int = 0, checkpoint_every: int = 50,
-          time_limit: float | None = None, eval_views: int = 64,
+          time_limit: float | None = None, eval_views: int = 64, window: int | None = None,
           log: Callable[[str], None] | None = None) -> TrainResult:
     """Train (or resume) one planar net; see the module docstring for what is written.
 
@@ -114,6 +126,12 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
     ckpt_path, log_path = out / "checkpoint.pt", out / "train_log.csv"
     torch.manual_seed(seed)
     model = build_net(cfg)
+    if window is not None and window < cfg.size:
+        with torch.no_grad():
+            side = model(torch.zeros(1, cfg.in_channels, window, window)).shape[-1]
+        if side != window:
+            raise ValueError(f"--window {window} does not map to itself through {cfg.arch} "
+                             f"(gives {side}); use a multiple of 12, e.g. 156")
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     start, wall_prev = 0, 0.0
     if ckpt_path.is_file():
@@ -130,7 +148,7 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
             log(f"resuming from {ckpt_path} at step {start}")
     rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
     settings = {"batch_size": batch_size, "lr": lr, "seed": seed, "data_dir": str(data_dir),
-                "train_views": len(ds)}
+                "train_views": len(ds), "window": window}
 
     def save_ckpt(step: int, wall: float) -> None:
         _atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
@@ -144,7 +162,7 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
     for step in range(start + 1, steps + 1):
         t0 = time.perf_counter()
         idx = batch_indices(step, batch_size, len(ds), seed)
-        items = [ds.get(i, zlib.crc32(f"{seed}:{step}:{j}".encode()) % 4) for j, i in enumerate(idx)]
+        items = [ds.get(i, *_augment(seed, step, j, cfg.size, window)) for j, i in enumerate(idx)]
         x = torch.stack([a for a, _ in items])
         y = torch.stack([b for _, b in items])
         opt.zero_grad(set_to_none=True)
