@@ -6,16 +6,16 @@ Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", A
 1. instance segmentation: :func:`simbench.hudr.segmentation.segment`, a classical stand-in
    for UOIS (no UOIS weights exist offline), which also fits the table plane;
 2. per instance, its points above the table (eq. 1 back-projection) except those at depth
-   jumps (flying pixels), voxel-downsampled to
-   3 mm, DBSCAN (``eps`` 10 mm, ``min_pts`` 10; the paper gives no values) and the
-   consistency check (:func:`simbench.hudr.planes.consistent_cluster`): one dominant
+   jumps (flying pixels), voxel-downsampled to 3 mm, DBSCAN (``eps`` 10 mm, ``min_pts`` 10;
+   the paper gives no values) and the consistency check (:func:`simbench.hudr.planes.consistent_cluster`): one dominant
    cluster is kept, an inconsistent instance is split into its clusters;
 3. per cluster, the top plane by RANSAC (n = 3, k = 1000, t = 3 mm; Algorithm 2), its
    corner rectangle and the paper's ``V = V_ab × V_ac``, θ, W
    (:mod:`simbench.hudr.grasp_from_plane`), then 2F-85 candidates
    (:mod:`simbench.hudr.candidates`);
 4. :func:`simbench.gripper_model.collision_free` against the observed cloud, the glass
-   instances' stand-in columns (:mod:`simbench.hudr.glass`) and the table, grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+   instances' stand-in columns (:mod:`simbench.hudr.glass`) and the table; grasp NMS
+   3 cm / 30° (DESIGN §8); the ``top_k`` best.
 
 The paper's five-frame intersection pool needs several frames of a static scene; the
 harness gives one frame per attempt, so it is left out.
@@ -112,6 +112,8 @@ class HUDRDetector(Detector):
         scene = scene[dense]
         if len(scene) == 0:
             return GraspSet.empty()
+        # The table is horizontal in the world (DESIGN §2): its height is the world z of the
+        # foot of the perpendicular from the camera, −d·n in the camera frame.
         table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
         R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
         t_w = C.t @ T[:3, :3].T + T[:3, 3]

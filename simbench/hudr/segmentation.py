@@ -17,12 +17,17 @@ observation (never the simulator's masks):
    its depth is missing, or when it is not bright and unsaturated like the lit table top
    (grey value < ``table_grey`` = 235 on this table; shadows also pass this test) *and*
    ≥ ``hole_density`` (15 %) of its 15×15 neighbourhood has no depth (shadows have depth).
-   The evidence, minus the depth objects, is closed (7×7) and opened (5×5); components of
-   ≥ ``min_area`` pixels whose pixels are ≥ 25 % holes become glass instances. Small depth
-   components (< 3·``min_area``) inside a glass region's 3-pixel dilation join it (the
-   sensor's scattered true-surface readings on glass).
+   The evidence, minus the large depth objects, is closed (7×7) and opened (5×5), then
+   split at necks by a watershed of its distance transform (:func:`_split_blobs`: markers
+   ≥ ``glass_min_radius`` = 14 px deep, so the thin stereo shadows beside opaque objects
+   give none; cuts kept only where the saddle is < 0.6 × the shallower peak); parts with
+   ≥ 25 % holes become glass instances. Small depth components (< 3·``min_area``) inside a
+   glass region's 3-pixel dilation join it (the sensor's scattered true-surface readings).
 4. Edge pixels removed in step 2 go back to the nearest instance within 3 pixels
    (distance transform), so instance masks are not eroded.
+5. Parts of one object are merged (:func:`_merge_parts`): across a seam without depth jumps
+   between similar chroma (a shading edge), or into a taller instance that encloses it
+   (the inside of a cup below its rim).
 
 Output: a label image (−1 background, 0…M−1 instances), the table plane and heights.
 """
@@ -275,7 +280,7 @@ def segment(rgb: NDArray[np.uint8], depth: NDArray[np.float32], K: FloatArray,
     grey = np.clip(np.asarray(rgb, np.float32) @ np.float32([0.299, 0.587, 0.114]) + 0.5,
                    0, 255).astype(np.uint8)
     jumps = _depth_edges(z, cfg.depth_jump)
-    edges = jumps | cv2.Canny(cv2.GaussianBlur(grey, (5, 5), 0), cfg.canny_low, cfg.canny_high) > 0
+    edges = jumps | (cv2.Canny(cv2.GaussianBlur(grey, (5, 5), 0), cfg.canny_low, cfg.canny_high) > 0)
     above = valid & (h > cfg.min_height)
     dep_lab, n_dep = _components(above & ~edges, cfg.min_area)
 
