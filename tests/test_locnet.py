@@ -12,23 +12,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_antipodal import BOX, K, camera_pose, placed, pose, render_depth
 
 from simbench.gripper_model import collision_free, points_between_fingers
-from simbench.locnet.search import (
-    SearchParams,
-    class_rotations,
-    feasible_grasp_search,
-    heatmap_peaks,
-)
+from simbench.locnet.search import SearchParams, feasible_grasp_search, heatmap_peaks
 from simbench.locnet.targets import (
+    block_normals,
     build_targets,
+    class_kernel,
+    class_rotations,
     heatmap_target,
     label_classes,
     multi_hot,
     network_input,
     visible_labels,
 )
-from test_antipodal import BOX, K, camera_pose, placed, pose, render_depth
 
 
 def _row(score: float, R: np.ndarray, t: tuple[float, float, float]) -> list[float]:
@@ -52,11 +50,25 @@ def test_network_input_channels() -> None:
     depth = np.full((8, 8), 0.5, np.float32)
     depth[:4, :4] = 0.0                       # one 4×4 block without depth
     depth[4:, 4:] = 0.6
-    x = network_input(rgb, depth, scale=4)
-    assert x.shape == (5, 2, 2) and x.dtype == np.float32
+    x = network_input(rgb, depth, K, scale=4)
+    assert x.shape == (8, 2, 2) and x.dtype == np.float32
     assert np.allclose(x[:3], 0.5)
     assert np.allclose(x[4], [[0.0, 1.0], [1.0, 1.0]])                  # valid fraction
     assert np.allclose(x[3], [[0.0, 0.0], [0.0, 1.0]], atol=1e-5)       # (d − median)/0.1
+
+
+def test_block_normals_of_a_tilted_plane() -> None:
+    # Plane n·X = c with n = (sin 30°, 0, −cos 30°): depth along each pixel ray is c / (n·r).
+    n = np.array([np.sin(np.pi / 6), 0.0, -np.cos(np.pi / 6)])
+    u, v = np.meshgrid(np.arange(640.0), np.arange(480.0))
+    r = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], -1)
+    depth = (-0.45 / (r @ n)).astype(np.float32)
+    N = block_normals(depth.reshape(60, 8, 80, 8).mean((1, 3)), K, 8)
+    inner = N[:, 1:-1, 1:-1].reshape(3, -1).T
+    assert np.allclose(inner, n, atol=0.02)                           # toward the camera
+    assert np.all(N[:, 0] == 0) and np.all(N[:, :, -1] == 0)          # border undefined
+    x = network_input(np.zeros((480, 640, 3), np.uint8), depth, K)
+    assert np.allclose(x[5:, 1:-1, 1:-1].reshape(3, -1).T, n, atol=0.02)
 
 
 def test_visible_labels_and_classes_round_trip() -> None:
@@ -73,6 +85,12 @@ def test_visible_labels_and_classes_round_trip() -> None:
     assert np.allclose(np.einsum("nji,njk->nik", Rs, Rs), np.eye(3), atol=1e-9)
     rows = np.array([_row(0.5, r, (0.0, 0.0, 0.5)) for r in Rs])
     assert label_classes(rows, 100, 4).tolist() == cls.tolist()       # binning inverts decoding
+    # Rotation kernel: same view, next in-plane angle = a 45° turn about the approach.
+    k = class_kernel(100, 4, 15.0)
+    assert k.shape == (400, 400) and np.allclose(k, k.T) and np.allclose(np.diag(k), 1.0, atol=1e-6)
+    assert k[40, 41] == pytest.approx(math.exp(-0.5 * 3.0**2), rel=1e-3)
+    assert k[40, 43] == pytest.approx(k[40, 41], rel=1e-3)           # 135° = 45° with fingers swapped
+    assert k[40, 42] == pytest.approx(math.exp(-0.5 * 6.0**2), rel=1e-2)
 
 
 def test_multi_hot_and_build_targets() -> None:
@@ -84,9 +102,9 @@ def test_multi_hot_and_build_targets() -> None:
     obs, labels = _box_scene()
     view = {"rgb": obs.rgb, "depth": obs.depth, "depth_clean": obs.depth, "K": K}
     t = build_targets(view, labels)
-    assert t.x.shape == (5, 120, 160) and t.heat.shape == (120, 160)
-    assert len(t.label_uv) == 1 and t.label_uv[0] == pytest.approx([79.5, 59.5], abs=0.01)
-    assert t.heat[59:61, 79:81].min() > 0.5 and t.heat[:, :60].max() == 0.0
+    assert t.x.shape == (8, 60, 80) and t.heat.shape == (60, 80)     # SCALE = 8
+    assert len(t.label_uv) == 1 and t.label_uv[0] == pytest.approx([39.5, 29.5], abs=0.01)
+    assert t.heat[29:31, 39:41].min() > 0.5 and t.heat[:, :30].max() == 0.0
 
 
 # ------------------------------------------------------------------------------ search
@@ -108,9 +126,9 @@ def _top_down_class() -> int:
 
 def test_search_box_collision_free_nonempty() -> None:
     obs, _ = _box_scene()
-    prob = np.zeros((120, 160))
-    prob[59:61, 79:81] = 0.9                         # heatmap peak on the box top
-    prob[20, 20] = 0.8                               # and one on the bare table
+    prob = np.zeros((60, 80))
+    prob[29:31, 39:41] = 0.9                         # heatmap peak on the box top
+    prob[10, 10] = 0.8                               # and one on the bare table
     c = _top_down_class()
 
     def q_at(v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -118,7 +136,7 @@ def test_search_box_collision_free_nonempty() -> None:
         q[:, c] = 1.0
         return q
 
-    gs = feasible_grasp_search(obs.depth, K, obs.world_T_cam, prob, q_at, 100, 4, 4, SearchParams())
+    gs = feasible_grasp_search(obs.depth, K, obs.world_T_cam, prob, q_at, 100, 4, 8, SearchParams())
     gs.validate()
     assert len(gs) >= 1
     poses = gs.to_world(obs.world_T_cam)
@@ -197,12 +215,12 @@ def test_shipped_weights_on_rendered_frames() -> None:
     for track, least in (("general", 0.6), ("transparent", 0.0)):
         obs = rendered_frame(track, 1)
         bare = type(obs)(rgb=obs.rgb, depth=obs.depth, K=obs.K, world_T_cam=obs.world_T_cam)
-        t0 = time.perf_counter()
+        t0 = time.process_time()                       # CPU time: the test machine is shared
         gs = det.detect(bare)                          # no privileged data given
-        dt = time.perf_counter() - t0
+        dt = time.process_time() - t0
         gs.validate()
         assert len(gs) > 0, f"locnet found no grasp on {track}"
         frac = fraction_on_objects(gs, obs)
-        print(f"locnet {track}: {len(gs)} grasps, {100 * frac:.0f} % on objects, {1000 * dt:.0f} ms")
+        print(f"locnet {track}: {len(gs)} grasps, {100 * frac:.0f} % on objects, {1000 * dt:.0f} ms CPU")
         assert frac >= least, f"locnet {track}: only {100 * frac:.0f} % of grasps on objects"
         assert dt < 3.0

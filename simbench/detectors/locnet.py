@@ -2,7 +2,7 @@
 
 Sees ``obs.rgb``, ``obs.depth`` (noisy), ``obs.K`` and ``obs.world_T_cam`` only:
 
-1. :func:`simbench.locnet.targets.network_input` reduces the frame to 160×120 RGB-D;
+1. :func:`simbench.locnet.targets.network_input` reduces the frame to 80×60 RGB-D (+ normals of the depth);
 2. the shared encoder-decoder (:class:`simbench.locnet.net.LocNet`) gives the grasp-location
    heatmap ``P = σ(loc logits)`` and, at the heatmap peaks, the V·A = 400 view-angle
    probabilities ``Q = softmax(view-angle logits)``;
@@ -44,14 +44,14 @@ class LocNetDetector(Detector):
     """LocNet + ViewAngleNet (seed 002): location heatmap, view-angle classes, feasible grasp search."""
 
     def __init__(self, weights: str | Path | None = None, num_threads: int | None = 1,
-                 **search: float | int | tuple[float, ...]) -> None:
+                 **search: float | tuple[float, ...]) -> None:
         self.model = load_locnet(weights if weights is not None else policy_path("locnet"))
         self.params = SearchParams(**search)  # type: ignore[arg-type]
         self.num_threads = num_threads
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
-        x = network_input(np.asarray(obs.rgb), np.asarray(obs.depth), cfg.scale)
+        x = network_input(np.asarray(obs.rgb), np.asarray(obs.depth), np.asarray(obs.K), cfg.scale)
         prev = torch.get_num_threads()
         if self.num_threads:
             torch.set_num_threads(self.num_threads)

@@ -57,10 +57,10 @@ method and its simplifications: docs/detectors/locnet.md.
 | training split (same metrics) | {_fmt(train_metrics)} |
 
 Metrics: simbench/locnet/evaluate.py (peak precision = share of the 10 best heatmap peaks
-within ~2 low-res px of a visible labelled grasp point, `chance` = share of pixels that are;
+within ~1.5 low-res px of a visible labelled grasp point, `chance` = share of pixels that are;
 va_top1/top5 = best/5 best view-angle classes among a labelled pixel's classes, `va_prior_top1`
 = a constant most-frequent-class guess). Grasp AP (GraspNet protocol) is not in this card.
-Per-step losses: `train_log.csv` of the training run (not shipped).
+Per-step losses: `train_log.csv` beside this card.
 
 Config (`LocNetConfig`):
 

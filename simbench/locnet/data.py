@@ -3,7 +3,7 @@
 :class:`LocNetViews` lists the complete views of a split (``simbench.learning.data.list_views``:
 a scene counts once its ``scene.json`` exists), turns each into
 :class:`~simbench.locnet.targets.ViewTargets` once and keeps it in memory (float16 input and
-heatmap, ≈ 0.25 MB a view), optionally also on disk under ``cache_dir`` so that a resumed run
+heatmap, ≈ 0.1 MB a view), optionally also on disk under ``cache_dir`` so that a resumed run
 does not decode the views again. :func:`make_batch` stacks views, applies the seeded colour
 jitter (seed 002 §4.2: "colour jittering") and samples the pixels whose view-angle
 multi-hot targets the step trains on.
@@ -18,18 +18,19 @@ import torch
 
 from simbench.dataset.storage import read_view, view_labels
 from simbench.learning.data import list_views
-from simbench.locnet.targets import ViewTargets, build_targets, multi_hot
+from simbench.locnet.targets import SCALE, ViewTargets, build_targets, multi_hot
 
 __all__ = ["LocNetViews", "make_batch"]
 
 POS_HEAT = 0.3   # pixels with a heatmap target ≥ this are view-angle training pixels
+CACHE_VERSION = 2  # bump when ViewTargets' contents change (v2: 8-channel input, scores)
 
 
 class LocNetViews:
     """Examples of one split: ``views.get(i)`` → :class:`ViewTargets` (cached)."""
 
     def __init__(self, root: str | Path, split: str = "train", cache_dir: str | Path | None = None,
-                 scale: int = 4) -> None:
+                 scale: int = SCALE) -> None:
         self.root = Path(root)
         self.views = list_views(self.root, split)
         if not self.views:
@@ -60,7 +61,7 @@ class LocNetViews:
             return self._mem[i]
         cached = None
         if self.cache_dir is not None:
-            cached = self.cache_dir / (self.source(i).replace("/", "_") + f".s{self.scale}.npz")
+            cached = self.cache_dir / (self.source(i).replace("/", "_") + f".s{self.scale}.v{CACHE_VERSION}.npz")
         if cached is not None and cached.is_file():
             with np.load(cached) as z:
                 t = ViewTargets(z["x"], z["heat"], z["label_uv"], z["label_cls"], z["label_score"])
@@ -78,7 +79,7 @@ class LocNetViews:
 
 def make_batch(items: list[ViewTargets], rng: np.random.Generator, num_classes: int,
                pixels_per_view: int = 64, jitter: bool = True) -> dict[str, torch.Tensor]:
-    """Stack views into tensors: ``x`` (B, 5, h, w), ``heat`` (B, h, w), and for the
+    """Stack views into tensors: ``x`` (B, 8, h, w), ``heat`` (B, h, w), and for the
     view-angle loss ``b, v, u`` (P,) pixel indices with ``va`` (P, V·A) score-valued
     multi-hot targets (:func:`~simbench.locnet.targets.multi_hot`).
 

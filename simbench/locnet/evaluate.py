@@ -3,13 +3,16 @@
 For each evaluated view (``max_views`` spread evenly over the split):
 
 * ``peak_precision``: of the ≤ 10 best heatmap peaks (:func:`~simbench.locnet.search.heatmap_peaks`,
-  threshold 0), the share whose pixel has a heatmap target ≥ 0.3, i.e. lies within ~2 low-res
+  threshold 0), the share whose pixel has a heatmap target ≥ 0.3, i.e. lies within ~1.5 low-res
   px of a visible labelled grasp point; ``chance`` is the share of all pixels that do;
 * ``va_top1`` / ``va_top5``: at up to 64 labelled pixels (target ≥ 0.3), whether the best
   (any of the 5 best) predicted view-angle classes is among the pixel's labelled classes;
   ``va_prior_top1`` is the same for a constant guess, the most frequent labelled class of
   the evaluated pixels (what a net that ignores the image could reach at best), and
-  ``va_random_top1`` the expected top-1 hit rate of a uniformly random class.
+  ``va_random_top1`` the expected top-1 hit rate of a uniformly random class;
+* ``va_within30`` / ``va_prior_within30``: the same with a hit meaning the best class's
+  rotation lies within 30° (GraspNet's NMS angle, finger-swap symmetric) of a labelled
+  class's rotation at the pixel.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import torch
 from simbench.locnet.data import POS_HEAT, LocNetViews
 from simbench.locnet.net import LocNet
 from simbench.locnet.search import heatmap_peaks
-from simbench.locnet.targets import multi_hot
+from simbench.locnet.targets import class_angles, multi_hot
 
 __all__ = ["evaluate"]
 
@@ -61,5 +64,9 @@ def evaluate(model: LocNet, views: LocNetViews, max_views: int = 64, seed: int =
         out["va_top5"] = float(hot[rows[:, None], top5].any(1).mean())
         out["va_prior_top1"] = float(hot[:, int(hot.sum(0).argmax())].mean())
         out["va_random_top1"] = float(hot.sum(1).mean() / hot.shape[1])
+        near = class_angles(cfg.num_views, cfg.num_angles) < np.deg2rad(30.0)   # (C, C)
+        prior = int(hot.sum(0).argmax())
+        out["va_within30"] = float((hot & near[:, top5[:, 0]].T).any(1).mean())
+        out["va_prior_within30"] = float((hot & near[:, prior][None]).any(1).mean())
         out["va_pixels"] = float(len(hot))
     return out

@@ -3,7 +3,7 @@
 The paper builds both nets on a ResNet-50 FPN encoder-decoder (ImageNet-pretrained) over
 full RGB-D frames. Here, to train in minutes on one CPU core with nothing downloaded:
 
-* input ``(B, 5, 120, 160)`` (:func:`simbench.locnet.targets.network_input`);
+* input ``(B, 8, 60, 80)`` (:func:`simbench.locnet.targets.network_input`);
 * encoder: 4 stages of two 3×3 conv–BN–ReLU, channels ``channels`` = (16, 32, 64, 96),
   2×2 max-pool between stages (strides 1, 2, 4, 8); decoder: bilinear ×2 upsampling,
   concatenation with the encoder skip (U-Net style, standing in for the FPN's lateral
@@ -37,7 +37,7 @@ __all__ = ["LocNet", "LocNetConfig"]
 class LocNetConfig:
     """Network shape; stored in ``model.pt`` so a checkpoint rebuilds its own net."""
 
-    in_channels: int = 5
+    in_channels: int = 8
     channels: tuple[int, ...] = field(default=(16, 32, 64, 96))
     va_hidden: int = 64
     num_views: int = NUM_VIEWS

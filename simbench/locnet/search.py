@@ -12,8 +12,8 @@ Given the location heatmap ``P(u, v)`` and the per-pixel view-angle probabilitie
 3. **rotations**: the ``rotations_per_location`` most probable classes with
    ``Q_c ≥ min_class_ratio · max_c Q_c`` (so at least the best one); class ``c`` → approach
    ``a = −u_v`` (``u_v`` the v-th of V Fibonacci view points) and in-plane angle
-   ``θ = a·π/A``, ``R = viewpoint_to_matrix(a, θ)`` (:mod:`simbench.learning.grasp_head`,
-   the binning of the training targets inverted);
+   ``θ = a·π/A`` (:func:`simbench.locnet.targets.class_rotations`, the binning of the
+   training targets inverted);
 4. **samples** (§4.1): widths 0.01 … 0.10 m in 0.01 steps clipped to the 2F-85's 0.085
    (so 0.01 … 0.08, 0.085), gripper point moved along its viewing ray to depth
    ``z + δ``, δ ∈ {−0.02, −0.01, 0, 0.01, 0.02} m (“0.02 m above to 0.02 m below”);
@@ -39,7 +39,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 from scipy.ndimage import maximum_filter
 from scipy.spatial import cKDTree
@@ -48,10 +47,10 @@ from simbench.detectors.antipodal import estimate_table_height, voxel_downsample
 from simbench.detectors.antipodal_sampling import grasp_nms, to_camera_graspset
 from simbench.grasps import GraspSet
 from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free, points_between_fingers
-from simbench.learning.grasp_head import fibonacci_views, viewpoint_to_matrix
+from simbench.locnet.targets import class_rotations
 
-__all__ = ["SearchParams", "class_rotations", "feasible_grasp_search", "gripper_points",
-           "heatmap_peaks", "observed_cloud"]
+__all__ = ["SearchParams", "feasible_grasp_search", "gripper_points", "heatmap_peaks",
+           "observed_cloud"]
 
 FloatArray = NDArray[np.float64]
 _AT_WIDTH = replace(DEFAULT_GEOMETRY, clearance=0.0)   # fingers at exactly ±width/2
@@ -113,15 +112,6 @@ def gripper_points(depth: NDArray[np.floating], K: FloatArray, v: NDArray[np.int
         out[i] = [(uc - K[0, 2]) * zm / K[0, 0], (vc - K[1, 2]) * zm / K[1, 1], zm]
         ok[i] = True
     return out, ok
-
-
-def class_rotations(classes: NDArray[np.integer], num_views: int, num_angles: int) -> FloatArray:
-    """Camera-frame rotations ``(N, 3, 3)`` of view-angle classes ``c = v·A + a``."""
-    c = torch.as_tensor(np.asarray(classes, dtype=np.int64))
-    views = fibonacci_views(num_views, dtype=torch.float64)
-    a = -views[torch.div(c, num_angles, rounding_mode="floor")]
-    theta = (c % num_angles).to(torch.float64) * (np.pi / num_angles)
-    return viewpoint_to_matrix(a, theta).numpy()
 
 
 def observed_cloud(depth: NDArray[np.floating], K: FloatArray, world_T_cam: FloatArray,

@@ -6,8 +6,9 @@ Loss of one step (targets: :mod:`simbench.locnet.targets`):
   weighted ``w = 1 + 4H`` (the labelled region is ~10 % of the pixels):
   ``L_loc = Σ w·BCE(z, H) / Σ w``;
 * view-angle, at the sampled labelled pixels: cross-entropy of the softmax over the V·A
-  classes against the pixel's score-valued multi-hot target normalised to a distribution,
-  ``L_va = mean_p −Σ_c (y_pc / Σ_c' y_pc') log softmax(z_p)_c`` (softmax with normalised
+  classes against the pixel's score-valued multi-hot target, smoothed over nearby rotations
+  (``y' = y·K``, :func:`simbench.locnet.targets.class_kernel`) and normalised to a
+  distribution, ``L_va = mean_p −Σ_c (y'_pc / Σ_c' y'_pc') log softmax(z_p)_c`` (softmax with normalised
   multi-hot targets: Mahajan et al. 2018, multi-label ranking). The paper trains independent
   per-class confidences (multi-label BCE, §2.2); that variant, tried first here (sum of 400
   BCEs), stayed below a constant most-frequent-class guess after 150 steps (held-out top-1
@@ -43,6 +44,7 @@ from torch.nn import functional as F
 from simbench.learning.train import batch_indices, cosine_lr, resolve_device
 from simbench.locnet.data import LocNetViews, make_batch
 from simbench.locnet.net import LocNet, LocNetConfig
+from simbench.locnet.targets import class_kernel
 
 __all__ = ["LOG_FIELDS", "TrainResult", "locnet_loss", "train"]
 
@@ -72,7 +74,10 @@ def locnet_loss(model: LocNet, batch: dict[str, torch.Tensor]) -> dict[str, torc
     l_loc = (w * F.binary_cross_entropy_with_logits(logits, heat, reduction="none")).sum() / w.sum()
     if batch["b"].numel():
         va = model.view_angle_at(feats, batch["b"], batch["v"], batch["u"])
-        y = batch["va"] / batch["va"].sum(1, keepdim=True).clamp_min(1e-6)
+        cfg = model.config
+        kern = torch.from_numpy(class_kernel(cfg.num_views, cfg.num_angles)).to(va.device)
+        y = batch["va"] @ kern
+        y = y / y.sum(1, keepdim=True).clamp_min(1e-6)
         l_va = VA_WEIGHT * -(y * F.log_softmax(va, dim=1)).sum(1).mean()
     else:
         l_va = logits.sum() * 0.0
