@@ -1,0 +1,42 @@
+"""The shipped GA-Grasp detector (policies/ga_grasp/model.pt) on real rendered wrist frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frames import fraction_on_objects, rendered_frame
+from simbench.detectors import get_detector
+from simbench.policies import MissingWeightsError, policy_path
+
+
+@pytest.fixture(scope="module")
+def detector():
+    return get_detector("ga_grasp")
+
+
+def test_shipped_weights_give_valid_grasps_on_objects(detector) -> None:
+    obs = rendered_frame("general", 1)
+    detector.reset(0)
+    gs = detector.detect(obs).validate()
+    assert 5 <= len(gs) <= detector.top_k
+    # Grasp centres on the visible object surfaces, not on the table.
+    assert fraction_on_objects(gs, obs) >= 0.8
+    # Widths within the 2F-85 stroke and scores sorted usable by the harness.
+    assert np.all((gs.widths > 0.0) & (gs.widths <= 0.085))
+    # Deterministic given the episode seed.
+    detector.reset(0)
+    np.testing.assert_array_equal(detector.detect(obs).array, gs.array)
+
+
+def test_transparent_frame_runs(detector) -> None:
+    obs = rendered_frame("transparent", 1)
+    detector.reset(0)
+    gs = detector.detect(obs).validate()
+    assert len(gs) >= 1
+    assert fraction_on_objects(gs, obs) >= 0.5
+
+
+def test_missing_weights_is_a_clear_error() -> None:
+    with pytest.raises(MissingWeightsError, match="simbench train no_such_model"):
+        policy_path("no_such_model")
