@@ -233,6 +233,6 @@ def test_shipped_weights_on_rendered_frames(name: str) -> None:
         frac = fraction_on_objects(gs, obs)
         print(f"{name} {track}: {len(gs)} grasps, {100 * frac:.0f} % on objects, {1000 * dt:.0f} ms")
         assert frac >= least, f"{name} {track}: only {100 * frac:.0f} % of grasps on objects"
-        assert dt < 2.0
+        assert dt < 5.0                                       # ≈ 0.1–0.4 s idle; 2 s on a loaded machine
         R = gs.rotations
         assert np.allclose(R[:, :, 0], [0, 0, 1])              # top-down along the optical axis

@@ -11,9 +11,9 @@ from simbench.cli_types import positive_int
 
 __all__ = ["add_train_command", "cmd_train_planar"]
 
-# GR-ConvNet width-reduced for a few CPU minutes: C = 8 (the paper's C = 32, 16× the
-# parameters) trains ≈ 2× faster per image than C = 16 on one core (measured here).
-DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 8}
+# GR-ConvNet width-reduced for a few CPU minutes: C = 16 (the paper's C = 32; 479 156
+# parameters instead of ≈ 1.9 M, a quarter of the compute per pixel).
+DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 16}
 # Seed 003 §4.1.3's default batch is 8 (16 best on GraspNet); 4 here doubles the number of
 # updates in a CPU budget of a few minutes.
 DEFAULT_BATCH = {"ggcnn": 4, "grconvnet": 4}
