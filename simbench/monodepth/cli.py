@@ -53,7 +53,7 @@ def cmd_train_monodepth(args: argparse.Namespace) -> int:
         res = train(data, out, cfg, steps=args.steps, batch_size=args.batch_size,
                     crop=(args.crop_height, args.crop_width), lr=args.lr, seed=args.seed,
                     tracks=tracks, checkpoint_every=args.checkpoint_every, threads=args.threads,
-                    log=log)
+                    time_limit_s=args.time_limit, view_stride=args.view_stride, log=log)
     except ValueError as exc:
         return _usage(str(exc))
     print(f"trained {res.steps - res.start_step} steps ({res.start_step} -> {res.steps}) in "
@@ -69,17 +69,21 @@ def add_train_command(tsub: Any) -> None:
     p.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
     p.add_argument("--steps", type=positive_int, default=1000, help="total optimiser steps (default 1000)")
     p.add_argument("--batch-size", type=positive_int, default=8, help="crops per step (default 8)")
-    p.add_argument("--crop-height", type=positive_int, default=128, help="crop rows at network resolution (default 128)")
-    p.add_argument("--crop-width", type=positive_int, default=160, help="crop columns at network resolution (default 160)")
+    p.add_argument("--crop-height", type=positive_int, default=80, help="crop rows at network resolution (default 80)")
+    p.add_argument("--crop-width", type=positive_int, default=112, help="crop columns at network resolution (default 112)")
     p.add_argument("--lr", type=_positive_float, default=1e-3, help="initial learning rate, cosine decay (default 1e-3)")
     p.add_argument("--channels", type=_channels, default=(12, 24, 48, 64, 96, 128),
                    help="encoder widths per stage, comma list (default 12,24,48,64,96,128)")
-    p.add_argument("--downsample", type=positive_int, default=2,
-                   help="network resolution = camera resolution / N (default 2: 320x240)")
+    p.add_argument("--downsample", type=positive_int, default=4,
+                   help="network resolution = camera resolution / N (default 4: 160x120)")
     p.add_argument("--tracks", default=None, help="comma list of tracks to train on (default all in the dataset)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--checkpoint-every", type=positive_int, default=100,
                    help="write checkpoint.pt every N steps (default 100; always at the end)")
+    p.add_argument("--view-stride", type=positive_int, default=1,
+                   help="use every N-th view of each scene (default 1: all)")
+    p.add_argument("--time-limit", type=_positive_float, default=None,
+                   help="stop after this many seconds (checkpoint + model at that step; rerun to resume)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_train_monodepth)

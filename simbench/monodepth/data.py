@@ -20,9 +20,10 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from simbench.dataset.storage import decode_depth, encode_depth, read_view, scene_dir
+from simbench.dataset.storage import decode_depth, encode_depth, scene_dir
 from simbench.monodepth.geometry import (
     block_mean_depth,
+    camera_height,
     plane_prior,
     scale_intrinsics,
     shrink_rgb,
@@ -89,8 +90,14 @@ class TrainView:
 
 
 def load_train_view(ref: ViewRef, downsample: int) -> TrainView:
-    """Read ``ref`` (``read_view``) and shrink it to the network resolution."""
-    v = read_view(ref.path)
+    """Read ``ref``'s ``rgb``, ``depth_clean`` and camera and shrink them to the network resolution.
+
+    Only those arrays are decompressed (``read_view`` would decode all, normals included:
+    twice the time); depth is decoded by the format's own ``decode_depth``.
+    """
+    with np.load(ref.path) as z:
+        v = {k: z[k] for k in ("rgb", "depth_clean", "K", "world_T_cam")}
+    v["depth_clean"] = decode_depth(v["depth_clean"])
     target = block_mean_depth(v["depth_clean"], downsample)
     target[target > TARGET_MAX_M] = 0.0
     return TrainView(shrink_rgb(v["rgb"], downsample), encode_depth(target),
@@ -123,7 +130,8 @@ class CropSampler:
             rgb = v.rgb[r0:r0 + ch, c0:c0 + cw]
             tgt = decode_depth(v.target[r0:r0 + ch, c0:c0 + cw])
             x = normalise_inputs(torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None],
-                                 torch.from_numpy(d_plane)[None, None], torch.from_numpy(hit)[None, None])
+                                 torch.from_numpy(d_plane)[None, None], torch.from_numpy(hit)[None, None],
+                                 torch.tensor([camera_height(v.world_T_cam, v.table_z)]))
             t = torch.from_numpy(tgt)[None, None]
             if rng.random() < 0.5:  # mirrored scene: every channel flips together
                 x, t = x.flip(-1), t.flip(-1)

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PRIOR_MAX_M", "PRIOR_MIN_M", "block_mean_depth", "plane_prior", "scale_intrinsics",
+__all__ = ["PRIOR_MAX_M", "PRIOR_MIN_M", "block_mean_depth", "camera_height", "plane_prior", "scale_intrinsics",
            "shrink_rgb"]
 
 FloatArray = NDArray[np.float64]
@@ -41,6 +41,11 @@ def scale_intrinsics(K: FloatArray, factor: int) -> FloatArray:
     out[0, 2] = (K[0, 2] - (factor - 1) / 2) / factor
     out[1, 2] = (K[1, 2] - (factor - 1) / 2) / factor
     return out
+
+
+def camera_height(world_T_cam: FloatArray, table_z: float = 0.0) -> float:
+    """Height of the camera centre above the table plane, metres (≥ 1 cm)."""
+    return max(float(np.asarray(world_T_cam)[2, 3]) - table_z, 0.01)
 
 
 def plane_prior(K: FloatArray, world_T_cam: FloatArray, height: int, width: int,

@@ -25,7 +25,12 @@ import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
 
-from simbench.monodepth.geometry import plane_prior, scale_intrinsics, shrink_rgb
+from simbench.monodepth.geometry import (
+    camera_height,
+    plane_prior,
+    scale_intrinsics,
+    shrink_rgb,
+)
 from simbench.monodepth.net import DepthNet, DepthNetConfig, normalise_inputs
 
 __all__ = ["DEFAULT_TAU_M", "DepthPrediction", "load_depth_model", "predict_depth"]
@@ -50,17 +55,18 @@ def load_depth_model(path: str | Path) -> DepthNet:
         raise ValueError(f"{path} is not a monodepth model ({MODEL_FORMAT})")
     model = DepthNet(DepthNetConfig.from_dict(blob["config"]))
     model.load_state_dict(blob["model"])
-    return model.eval()
+    return model.to(memory_format=torch.channels_last).eval()
 
 
 def network_input(rgb: NDArray[np.uint8], K: NDArray[np.float64], world_T_cam: NDArray[np.float64],
                   downsample: int, table_z: float) -> torch.Tensor:
-    """(1, 5, H/f, W/f) input of a full camera frame (see :mod:`simbench.monodepth.net`)."""
+    """(1, 6, H/f, W/f) input of a full camera frame (see :mod:`simbench.monodepth.net`)."""
     small = shrink_rgb(np.asarray(rgb, dtype=np.uint8), downsample)
     h, w = small.shape[:2]
     d_plane, hit = plane_prior(scale_intrinsics(K, downsample), world_T_cam, h, w, table_z)
     return normalise_inputs(torch.from_numpy(np.ascontiguousarray(small)).permute(2, 0, 1)[None],
-                            torch.from_numpy(d_plane)[None, None], torch.from_numpy(hit)[None, None])
+                            torch.from_numpy(d_plane)[None, None], torch.from_numpy(hit)[None, None],
+                            torch.tensor([camera_height(world_T_cam, table_z)]))
 
 
 @torch.no_grad()
@@ -77,7 +83,7 @@ def predict_depth(model: DepthNet, rgb: NDArray[np.uint8], K: NDArray[np.float64
     x = network_input(rgb, K, world_T_cam, f, table_z)
     was_training = model.training
     model.eval()
-    log_d = model(torch.cat([x, x.flip(-1)]))
+    log_d = model(torch.cat([x, x.flip(-1)]).contiguous(memory_format=torch.channels_last))
     model.train(was_training)
     log_d = torch.cat([log_d[:1], log_d[1:].flip(-1)])
     h, w = log_d.shape[-2:]

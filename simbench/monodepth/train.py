@@ -106,8 +106,8 @@ def _loss_summary(rows: list[dict[str, Any]]) -> str:
     return "; ".join(parts)
 
 
-def _model_card(data_dir: Path, cfg: DepthNetConfig, settings: dict[str, Any], steps: int,
-                wall: float, rows: list[dict[str, Any]], views: dict[str, tuple[int, int]],
+def _model_card(data_dir: Path, cfg: DepthNetConfig, settings: dict[str, Any], done: int,
+                steps: int, wall: float, rows: list[dict[str, Any]], views: dict[str, tuple[int, int]],
                 n_params: int) -> str:
     data_line = ", ".join(f"{t}: {s} scenes / {v} views" for t, (s, v) in sorted(views.items()))
     return f"""# monodepth model card (simbench)
@@ -118,9 +118,9 @@ measured by that run. Depth errors on the test split: see "Measured depth error"
 
 | field | value |
 |---|---|
-| data | `{data_dir}`, split `train` ({data_line}); target `depth_clean` |
+| data | `{data_dir}`, split `train` ({data_line}; every {settings['view_stride']}. view); target `depth_clean` |
 | network | DepthNet, channels {list(cfg.channels)}, input = camera image / {cfg.downsample}, {n_params:,} parameters |
-| steps | {steps} (batch {settings['batch_size']} crops of {settings['crop'][0]}×{settings['crop'][1]}, random flips) |
+| steps | {done} of a {steps}-step cosine schedule (batch {settings['batch_size']} crops of {settings['crop'][0]}×{settings['crop'][1]}, random flips) |
 | optimiser | Adam, lr {settings['lr']}, cosine decay, seed {settings['seed']} |
 | device | cpu, {settings['threads']} thread(s) ({platform.processor() or platform.machine()}) |
 | training wall time | {wall:.1f} s (sum over runs; data loading included) |
@@ -133,23 +133,32 @@ Per-step losses: `train_log.csv`.
 def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | None = None,
           steps: int = 1000, batch_size: int = 8, crop: tuple[int, int] = (128, 160),
           lr: float = 1e-3, seed: int = 0, tracks: tuple[str, ...] | None = None,
-          checkpoint_every: int = 100, threads: int = 1,
+          checkpoint_every: int = 100, threads: int = 1, time_limit_s: float | None = None,
+          view_stride: int = 1,
           log: Callable[[str], None] | None = None) -> TrainResult:
-    """Train (or resume) the depth network; see the module doc. Raises ValueError on bad input."""
+    """Train (or resume) the depth network; see the module doc. Raises ValueError on bad input.
+
+    ``view_stride``: use views 0, s, 2s, … of each scene (fewer views to load, same scenes).
+    ``time_limit_s``: stop after the step that passes this many seconds of this call (a
+    shared machine's budget); the checkpoint, model and card are written at that step and
+    a rerun resumes toward ``steps`` (the schedule stays the one of ``steps``).
+    """
     t_call = time.perf_counter()
     data_dir, out = Path(data_dir), Path(out_dir)
     cfg = config or DepthNetConfig()
-    if min(steps, batch_size, checkpoint_every, threads, *crop) < 1:
+    if min(steps, batch_size, checkpoint_every, threads, view_stride, *crop) < 1:
         raise ValueError("steps, batch size, crop, checkpoint interval and threads must be positive")
     torch.set_num_threads(threads)
     refs = split_views(data_dir, "train", tracks)
+    refs = [r for r in refs if int(r.path.stem.split("_")[-1]) % view_stride == 0]
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path, log_path = out / "checkpoint.pt", out / "train_log.csv"
-    settings = {"batch_size": batch_size, "crop": list(crop), "lr": lr, "seed": seed,
+    settings = {"view_stride": view_stride, "batch_size": batch_size, "crop": list(crop), "lr": lr, "seed": seed,
                 "tracks": sorted({r.track for r in refs}), "threads": threads}
 
     torch.manual_seed(seed)
-    model = DepthNet(cfg)
+    # channels_last: ~30 % faster convolutions on CPU here (measured, 1 thread).
+    model = DepthNet(cfg).to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     start, wall_prev = 0, 0.0
     if ckpt_path.is_file():
@@ -183,12 +192,14 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
                       "config": cfg.to_dict(), "settings": settings, "wall_s": wall}, ckpt_path)
 
     wall_run, last = load_s, {}
+    step = start
     for step in range(start + 1, steps + 1):
         t0 = time.perf_counter()
         cur_lr = cosine_lr(step, steps, lr)
         for g in opt.param_groups:
             g["lr"] = cur_lr
         x, target = sampler.batch(step, batch_size)
+        x = x.contiguous(memory_format=torch.channels_last)
         last = train_step(model, opt, x, target)
         dt = time.perf_counter() - t0
         wall_run += dt
@@ -202,12 +213,17 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
                 f"{last['silog']:.4f} grad {last['grad']:.4f}) lr {cur_lr:.2e} {dt:.2f} s")
         if step % checkpoint_every == 0 and step < steps:
             save_ckpt(step, wall_prev + wall_run)
+        if time_limit_s is not None and time.perf_counter() - t_call >= time_limit_s:
+            if log and step < steps:
+                log(f"time limit {time_limit_s:.0f} s reached at step {step} of {steps}")
+            break
+    done = step
     wall = wall_prev + wall_run
-    save_ckpt(steps, wall)
+    save_ckpt(done, wall)
     if not last and rows:
         last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
     _atomic_save({"format": MODEL_FORMAT, "model": model.state_dict(), "config": cfg.to_dict()},
                  out / "model.pt")
     (out / "model_card.md").write_text(
-        _model_card(data_dir, cfg, settings, steps, wall, rows, counts, model.num_parameters()))
-    return TrainResult(out, start, steps, time.perf_counter() - t_call, last)
+        _model_card(data_dir, cfg, settings, done, steps, wall, rows, counts, model.num_parameters()))
+    return TrainResult(out, start, done, time.perf_counter() - t_call, last)
