@@ -46,7 +46,8 @@ method and its simplifications: docs/detectors/locnet.md.
 | field | value |
 |---|---|
 | data | `{data_dir}` (split `train`, {n_views} views) |
-| steps | {steps} (batch size {settings['batch_size']} views, {settings['pixels_per_view']} view-angle pixels per view) |
+| steps | {steps} (batch size {settings['batch_size']} views, \
+{settings['pixels_per_view']} view-angle pixels per view) |
 | optimiser | Adam, lr {settings['lr']}, cosine decay |
 | seed | {settings['seed']} |
 | device | cpu ({platform.processor() or platform.machine()}), 1 thread |

@@ -61,7 +61,8 @@ class LocNetViews:
             return self._mem[i]
         cached = None
         if self.cache_dir is not None:
-            cached = self.cache_dir / (self.source(i).replace("/", "_") + f".s{self.scale}.v{CACHE_VERSION}.npz")
+            name = self.source(i).replace("/", "_") + f".s{self.scale}.v{CACHE_VERSION}.npz"
+            cached = self.cache_dir / name
         if cached is not None and cached.is_file():
             with np.load(cached) as z:
                 t = ViewTargets(z["x"], z["heat"], z["label_uv"], z["label_cls"], z["label_score"])

@@ -14,9 +14,9 @@ full RGB-D frames. Here, to train in minutes on one CPU core with nothing downlo
   classification, §2.1; trained against the soft heatmap with BCE);
 * ViewAngleNet head: 1×1 conv–ReLU + 1×1 conv → V·A logits per pixel (classification over
   V = 100 views × A = 4 angles = 400 classes, §2.2, §4.2; probabilities are the softmax,
-  see :mod:`simbench.locnet.train` for why not the paper's independent sigmoids). Applied to the whole map at inference or to
-  gathered pixel features in training (:meth:`LocNet.view_angle_at`), which is the same
-  1×1 convolution.
+  see :mod:`simbench.locnet.train` for why not the paper's independent sigmoids).
+  Evaluated on gathered pixel features (:meth:`LocNet.view_angle_at`, the same 1×1
+  convolutions): at labelled pixels in training, at the heatmap peaks at inference.
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ Input (:func:`network_input`)
 -----------------------------
 The 640×480 frame is reduced by ``SCALE`` = 8 to 80×60 (a CPU-sized choice: one cell is
 ≈ 6.5 mm at the wrist camera's ~0.5 m, below the labels' 15 mm grasp-point grid and the 3 cm
-grasp NMS; the paper feeds full RealSense frames to a ResNet-50 FPN). Per s×s block: mean RGB/255 − 0.5; mean of
+grasp NMS; the paper feeds full RealSense frames to a ResNet-50 FPN). Per s×s block: mean
+RGB/255 − 0.5; mean of
 the valid (> 0) **noisy** depth, written relative to the frame's median valid depth in
 decimetres ``(d − median)/0.1`` clipped to ±3 (0 where the block has no valid pixel); the
 valid fraction.

@@ -133,7 +133,8 @@ def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None
     if ckpt_path.is_file():
         ck = torch.load(ckpt_path, map_location=dev, weights_only=False)
         if ck["config"] != cfg.to_dict() or ck["settings"] != settings:
-            raise ValueError(f"{ckpt_path} was trained with other options; use another --out or the same options")
+            raise ValueError(f"{ckpt_path} was trained with other options; "
+                             "use another --out or the same options")
         if ck["step"] > steps:
             raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
         model.load_state_dict(ck["model"])
