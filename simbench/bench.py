@@ -155,3 +155,50 @@ def bench_settle(suite_name: str, scenes: int = 20, seed: int = 0) -> str:
         lines.append(f"  {track:<12} {ok:>3}/{scenes:<3} {max(sims):>11.2f} {np.mean(sims):>10.2f} {redrops:>8} "
                      f"{max(pens) * 1e3:>10.2f} {np.mean(walls) * 1e3:>8.0f}")
     return "\n".join(lines)
+
+
+def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats: int = 3,
+                 threads: int = 1, seed: int = 0) -> str:
+    """Per-frame ``detect()`` time of each detector on the suite's initial wrist frames.
+
+    Frames: scenes 1..``scenes`` of every track, trial 0 (rendered once, reused by every
+    detector). Torch and BLAS run on ``threads`` threads, as one runner worker does. Per
+    detector and track: median and max wall time over ``repeats`` calls per frame, and the
+    mean number of grasps returned.
+    """
+    import torch
+
+    from simbench.detectors.registry import get_detector
+    from simbench.episode import SceneRuntime, _State, observe
+    from simbench.world.trial import start_trial
+
+    torch.set_num_threads(threads)
+    suite = load_suite(suite_name)
+    frames: dict[str, list] = {}
+    for track in suite.tracks:
+        for scene in range(1, scenes + 1):
+            rt = SceneRuntime.build(suite, track, scene)
+            _, seeds = start_trial(rt.scene, rt.data, suite, 0, seed)
+            state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
+            obs, _ = observe(rt, np.random.default_rng(seeds.noise), state, privileged=True)
+            frames.setdefault(track, []).append(obs)
+            rt.close()
+    h, w = next(iter(frames.values()))[0].depth.shape
+    lines = [f"simbench bench detect — suite {suite.name}, scenes 1..{scenes} per track, {w}×{h}, "
+             f"{threads} thread(s), {repeats} calls per frame",
+             f"  {'detector':<14} {'track':<12} {'median s':>9} {'max s':>7} {'grasps':>7}"]
+    for spec in detectors:
+        det = get_detector(spec)
+        for track, obs_list in frames.items():
+            times, counts = [], []
+            for obs in obs_list:
+                if not getattr(det, "needs_privileged", False):
+                    obs = type(obs)(rgb=obs.rgb, depth=obs.depth, K=obs.K, world_T_cam=obs.world_T_cam)
+                for _ in range(repeats):
+                    det.reset(seed)
+                    t0 = time.perf_counter()
+                    counts.append(len(det.detect(obs)))
+                    times.append(time.perf_counter() - t0)
+            lines.append(f"  {spec:<14} {track:<12} {np.median(times):>9.3f} {max(times):>7.3f} "
+                         f"{np.mean(counts):>7.1f}")
+    return "\n".join(lines)

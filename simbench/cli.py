@@ -196,7 +196,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "world":
         from simbench.bench import bench_world
 
-        print(bench_world(args.suite, args.track, args.scene, repeats=args.repeats))
+        print(bench_world(args.suite, args.track, args.scene, repeats=args.repeats or 20))
         return 0
     if args.what == "settle":
         from simbench.bench import bench_settle
@@ -207,6 +207,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from simbench.bench import bench_depth
 
         print(bench_depth(args.suite, scenes=args.scenes or 7))
+        return 0
+    if args.what == "detect":
+        from simbench.bench import bench_detect
+        from simbench.detectors.registry import split_specs
+
+        print(bench_detect(args.suite, split_specs(args.detector), scenes=args.scenes or 3,
+                           repeats=args.repeats or 3))
         return 0
     if args.what == "run":
         from simbench.bench_run import bench_run
@@ -300,14 +307,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism), "
                                      "run (episodes/s by workers and backend)")
-    p.add_argument("what", choices=["world", "settle", "depth", "run"], help="what to benchmark")
+    p.add_argument("what", choices=["world", "settle", "depth", "run", "detect"], help="what to benchmark")
     p.add_argument("--suite", default="table4", help="suite (default table4)")
     p.add_argument("--track", default="general", help="track (default general)")
     p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
-    p.add_argument("--repeats", type=_positive_int, default=20, help="timed repetitions (default 20)")
+    p.add_argument("--repeats", type=_positive_int, default=None,
+                   help="timed repetitions (default 20 for 'world', 3 calls per frame for 'detect')")
     p.add_argument("--scenes", type=_positive_int, default=None,
                    help="scenes per track for 'settle' and 'depth' (default 7) and 'run' (default 2)")
-    p.add_argument("--detector", default="antipodal", help="detector for 'run' (default antipodal)")
+    p.add_argument("--detector", default="antipodal",
+                   help="detector for 'run', comma list for 'detect' (default antipodal)")
     p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' (default 2)")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="W of 'run': 1 worker vs W (default: the CPU count)")

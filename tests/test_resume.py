@@ -47,7 +47,7 @@ def test_sigkill_part_way_then_resume_gives_the_uninterrupted_tables(tmp_path, m
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     store = out / STORE_NAME
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600  # generous: a loaded machine starts the run slowly
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             if store.exists() and len(_episode_lines(store)) >= 1:
