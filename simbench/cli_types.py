@@ -32,3 +32,10 @@ def nonneg_float(text: str) -> float:
     if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text}")
     return value
+
+
+def positive_float(text: str) -> float:
+    value = float(_number(text, float, "a number"))
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return value

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
+from simbench.cli_types import positive_float as _positive_float
 from simbench.cli_types import positive_int as _positive_int
 
 __all__ = ["add_learning_commands"]
@@ -26,15 +26,6 @@ def _usage(message: str) -> int:
     print(f"simbench: error: {message}", file=sys.stderr)
     return 2
 
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return v
 
 
 def cmd_train_ga_grasp(args: argparse.Namespace) -> int:

@@ -31,7 +31,6 @@ import csv
 import dataclasses
 import json
 import math
-import os
 import platform
 import time
 import zlib
@@ -42,6 +41,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from simbench.learning.checkpoints import atomic_save, read_log, write_log
 from simbench.learning.data import GraspViewDataset, collate
 from simbench.learning.ga_grasp_net import GAGraspConfig, GAGraspNet
 from simbench.learning.losses import LossWeights, ga_grasp_loss
@@ -99,26 +99,8 @@ def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
     return out
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
-def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
-
-
-def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
 
 
 def config_from_dict(d: dict[str, Any]) -> GAGraspConfig:
@@ -224,7 +206,7 @@ def train(
         start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
-    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
+    rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
     settings = {
         "batch_size": batch_size,
         "lr": lr,
@@ -237,7 +219,7 @@ def train(
     }
 
     def save_ckpt(step: int, wall: float) -> None:
-        _atomic_save(
+        atomic_save(
             {
                 "model": model.state_dict(),
                 "optimizer": opt.state_dict(),
@@ -248,9 +230,9 @@ def train(
             },
             ckpt_path,
         )
-        _write_log(log_path, rows)
+        write_log(log_path, rows, LOG_FIELDS)
 
-    _write_log(log_path, rows)  # header + the rows up to the checkpoint (drops later ones)
+    write_log(log_path, rows, LOG_FIELDS)  # header + the rows up to the checkpoint (drops later ones)
     model.train()
     wall_run = 0.0
     last: dict[str, float] = {}
@@ -304,7 +286,7 @@ def train(
         save_ckpt(steps, wall_total)
     if not last and rows:
         last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
-    _atomic_save(
+    atomic_save(
         {"model": model.state_dict(), "config": dataclasses.asdict(cfg), "modalities": list(modalities)},
         out / "model.pt",
     )

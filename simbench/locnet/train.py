@@ -30,7 +30,6 @@ dropped on resume), ``model.pt`` (weights + config) and ``model_card.md``.
 from __future__ import annotations
 
 import csv
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from simbench.learning.checkpoints import atomic_save, read_log, write_log
 from simbench.learning.train import batch_indices, cosine_lr, resolve_device
 from simbench.locnet.data import LocNetViews, make_batch
 from simbench.locnet.net import LocNet, LocNetConfig
@@ -84,26 +84,10 @@ def locnet_loss(model: LocNet, batch: dict[str, torch.Tensor]) -> dict[str, torc
     return {"loss": l_loc + l_va, "L_loc": l_loc, "L_va": l_va}
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
-def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
-        wr.writeheader()
-        wr.writerows(rows)
-    os.replace(tmp, path)
 
 
-def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
 
 
 def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None = None,
@@ -142,14 +126,14 @@ def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None
         start, wall_prev = int(ck["step"]), float(ck["wall_s"])
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
-    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
-    _write_log(log_path, rows)
+    rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
+    write_log(log_path, rows, LOG_FIELDS)
 
     def save_ckpt(step: int, wall: float) -> None:
-        _atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+        atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
                       "config": cfg.to_dict(), "settings": settings, "wall_s": wall,
                       "data_dir": str(data_dir), "n_views": len(ds)}, ckpt_path)
-        _write_log(log_path, rows)
+        write_log(log_path, rows, LOG_FIELDS)
 
     model.train()
     wall_run, last = 0.0, {}
@@ -185,6 +169,6 @@ def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None
         save_ckpt(steps, wall_total)
     if not last and rows:
         last = {k: float(rows[-1][k]) for k in ("loss", "L_loc", "L_va")}
-    _atomic_save({"model": model.state_dict(), "config": cfg.to_dict()}, out / "model.pt")
+    atomic_save({"model": model.state_dict(), "config": cfg.to_dict()}, out / "model.pt")
     return TrainResult(out, start, steps, time.perf_counter() - t_call, wall_total, last,
                        len(ds), model.num_parameters())

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from simbench.cli_types import positive_float as _positive_float
 from simbench.cli_types import positive_int
 
 __all__ = ["add_train_command", "cmd_train_monodepth"]
@@ -15,15 +16,6 @@ def _usage(message: str) -> int:
     print(f"simbench: error: {message}", file=sys.stderr)
     return 2
 
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return v
 
 
 def _channels(text: str) -> tuple[int, ...]:

@@ -19,8 +19,6 @@
 from __future__ import annotations
 
 import csv
-import math
-import os
 import platform
 import time
 from collections.abc import Callable
@@ -31,6 +29,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from simbench.learning.checkpoints import atomic_save, read_log, write_log
+from simbench.learning.train import cosine_lr
 from simbench.monodepth.data import CropSampler, load_train_view, split_views
 from simbench.monodepth.losses import depth_loss
 from simbench.monodepth.net import DepthNet, DepthNetConfig
@@ -53,11 +53,6 @@ class TrainResult:
     last: dict[str, float]
 
 
-def cosine_lr(step: int, total: int, lr: float) -> float:
-    """Learning rate of 1-based ``step`` of ``total``: ``lr·½(1 + cos(π (step−1)/total))``."""
-    return lr * 0.5 * (1.0 + math.cos(math.pi * (step - 1) / max(total, 1)))
-
-
 def train_step(model: DepthNet, opt: torch.optim.Optimizer, x: torch.Tensor,
                target: torch.Tensor) -> dict[str, float]:
     """One optimiser step on a batch; returns the loss terms before the step."""
@@ -71,26 +66,10 @@ def train_step(model: DepthNet, opt: torch.optim.Optimizer, x: torch.Tensor,
     return {k: float(v.detach()) for k, v in losses.items()}
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
-def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
 
 
-def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
 
 
 def _loss_summary(rows: list[dict[str, Any]]) -> str:
@@ -184,11 +163,11 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
     if log:
         log(f"loaded {len(views)} views ({counts}) in {load_s:.1f} s")
 
-    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
-    _write_log(log_path, rows)
+    rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
+    write_log(log_path, rows, LOG_FIELDS)
 
     def save_ckpt(step: int, wall: float) -> None:
-        _atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+        atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
                       "config": cfg.to_dict(), "settings": settings, "wall_s": wall}, ckpt_path)
 
     wall_run, last = load_s, {}
@@ -222,7 +201,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
     save_ckpt(done, wall)
     if not last and rows:
         last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
-    _atomic_save({"format": MODEL_FORMAT, "model": model.state_dict(), "config": cfg.to_dict()},
+    atomic_save({"format": MODEL_FORMAT, "model": model.state_dict(), "config": cfg.to_dict()},
                  out / "model.pt")
     (out / "model_card.md").write_text(
         _model_card(data_dir, cfg, settings, done, steps, wall, rows, counts, model.num_parameters()))

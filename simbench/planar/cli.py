@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
+from simbench.cli_types import positive_float as _positive_float
 from simbench.cli_types import positive_int
 
 __all__ = ["add_train_command", "cmd_train_planar"]
@@ -23,15 +23,6 @@ def _usage(message: str) -> int:
     print(f"simbench: error: {message}", file=sys.stderr)
     return 2
 
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return v
 
 
 def cmd_train_planar(args: argparse.Namespace) -> int:

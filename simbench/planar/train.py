@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import os
 import time
 import zlib
 from collections.abc import Callable
@@ -37,6 +36,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from simbench.learning.checkpoints import atomic_save, read_log, write_log
 from simbench.planar.card import model_card
 from simbench.planar.data import PlanarViewDataset
 from simbench.planar.evaluate import evaluate
@@ -87,26 +87,10 @@ def map_losses(pred: torch.Tensor, target: torch.Tensor, arch: str) -> dict[str,
     return {"loss": sum(parts.values()), **parts}  # type: ignore[dict-item]
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
 
 
-def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(LOG_FIELDS))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
 
 
-def _read_log(path: Path, upto: int) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
 
 
 def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int = 1000,
@@ -146,17 +130,17 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
         start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
-    rows: list[dict[str, Any]] = list(_read_log(log_path, start)) if start else []
+    rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
     settings = {"batch_size": batch_size, "lr": lr, "seed": seed, "data_dir": str(data_dir),
                 "train_views": len(ds), "window": window}
 
     def save_ckpt(step: int, wall: float) -> None:
-        _atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+        atomic_save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
                       "config": dataclasses.asdict(cfg), "settings": settings, "wall_s": wall},
                      ckpt_path)
-        _write_log(log_path, rows)
+        write_log(log_path, rows, LOG_FIELDS)
 
-    _write_log(log_path, rows)
+    write_log(log_path, rows, LOG_FIELDS)
     model.train()
     wall_run, last, step = 0.0, {}, start
     for step in range(start + 1, steps + 1):
@@ -194,7 +178,7 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
     if not last and rows:
         last = {k: float(rows[-1][k]) for k in LOSS_KEYS}
     model.eval()
-    _atomic_save({"model": model.state_dict(), "config": dataclasses.asdict(cfg)}, out / "model.pt")
+    atomic_save({"model": model.state_dict(), "config": dataclasses.asdict(cfg)}, out / "model.pt")
     metrics = evaluate(model, data_dir, cfg, "test", max_views=eval_views)
     (out / "model_card.md").write_text(model_card(cfg, settings, step, wall_total, rows, metrics,
                                                   sum(p.numel() for p in model.parameters())))
