@@ -3,8 +3,9 @@
 Every configuration plays the same episodes (one suite, detector, scenes × trials) into its
 own temporary run directory through :func:`simbench.run.run_benchmark`, so the numbers
 include everything a user waits for: worker start (imports, scene builds), the episodes,
-the durable store and the table rewrites. Ray's own start (``ray.init``) is timed apart and
-left out of its rate, since a cluster is started once for many runs. The table ends with
+the durable store and the table rewrites. Ray's own start and stop (``ray.init``,
+``ray.shutdown``; about 2–3 s and 1.4 s here) are timed apart and left out of its rate, since a
+cluster is started once for many runs. The table ends with
 whether all configurations produced identical tables (less the ``_s`` timing columns).
 """
 
@@ -29,8 +30,9 @@ class BenchRow:
     workers: int
     episodes: int
     attempts: int
-    wall_s: float  # whole run, less the backend start
+    wall_s: float  # whole run, less the backend start and stop
     startup_s: float  # ray.init (0 for the local pool)
+    stop_s: float  # ray.shutdown (0 for the local pool)
     cpu_s: float  # CPU time of the workers in episodes
     workers_up_s: float  # until every worker was ready (process start, imports, detector)
 
@@ -72,10 +74,11 @@ def _one(suite_name: str, detector: str, track: str, scenes: int, trials: int, b
     out = root / f"{backend}-{workers}"
     t0 = time.perf_counter()
     result = run_benchmark(cfg, out, progress=Progress(), options=RunOptions(workers=workers, backend=backend))
-    wall = time.perf_counter() - t0 - result.stats.startup_s
+    st = result.stats
+    wall = time.perf_counter() - t0 - st.startup_s - st.stop_s
     _, eps = tables_without_timings(out)
-    return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, result.stats.startup_s,
-                    result.stats.cpu_s, result.stats.workers_up_s), out
+    return BenchRow(backend, workers, len(eps), int(eps["attempts"].sum()), wall, st.startup_s, st.stop_s,
+                    st.cpu_s, st.workers_up_s), out
 
 
 def _load() -> str:
@@ -85,34 +88,51 @@ def _load() -> str:
         return "?"
 
 
+def _median_row(runs: list[BenchRow]) -> BenchRow:
+    """The repetition with the median wall time (odd counts: the middle one; even: the lower)."""
+    return sorted(runs, key=lambda r: r.wall_s)[(len(runs) - 1) // 2]
+
+
 def bench_run(suite: str, detector: str, track: str, scenes: int, trials: int, workers: int,
-              backends: tuple[str, ...] = ("local", "ray")) -> str:
-    """Run the configurations and return the table as text."""
+              backends: tuple[str, ...] = ("local", "ray"), repeats: int = 1) -> str:
+    """Run the configurations ``repeats`` times, interleaved, and return the table as text.
+
+    Rounds are interleaved (1 worker, W workers, Ray, then again) so that a slow spell of a
+    shared machine hits every configuration alike; each row is the repetition with the median
+    wall time, and the wall range over repetitions is shown beside it.
+    """
     load_before = _load()
     configs = [("local", 1)] + [(b, workers) for b in backends if (b, workers) != ("local", 1)]
-    rows: list[BenchRow] = []
+    runs: dict[tuple[str, int], list[BenchRow]] = {c: [] for c in configs}
     with tempfile.TemporaryDirectory(prefix="simbench-bench-") as tmp:
         outs = []
-        for backend, w in configs:
-            row, out = _one(suite, detector, track, scenes, trials, backend, w, Path(tmp))
-            rows.append(row)
-            outs.append(out)
+        for rep in range(repeats):
+            for backend, w in configs:
+                row, out = _one(suite, detector, track, scenes, trials, backend, w, Path(tmp) / f"r{rep}")
+                runs[(backend, w)].append(row)
+                outs.append(out)
         ref = tables_without_timings(outs[0])
         same = all(all(a.equals(b) for a, b in zip(ref, tables_without_timings(o))) for o in outs[1:])
+    rows = [_median_row(runs[c]) for c in configs]
     base = rows[0].episodes_per_s
     lines = [(f"simbench bench run — suite {suite}, track {track}, detector {detector}, {scenes} scenes × "
-              f"{trials} trials ({rows[0].episodes} episodes, {rows[0].attempts} attempts)"),
-             (f"  {'backend':<8}{'workers':>8}{'wall s':>9}{'episodes/s':>12}{'attempts/s':>12}{'speed-up':>10}"
-              f"{'start s':>9}{'up s':>6}{'steady ep/s':>13}{'speed-up':>10}{'CPU s':>8}{'cores':>7}")]
+              f"{trials} trials ({rows[0].episodes} episodes, {rows[0].attempts} attempts), "
+              f"{repeats} interleaved repetition(s), median shown"),
+             (f"  {'backend':<8}{'workers':>8}{'wall s':>9}{'range s':>13}{'episodes/s':>12}{'attempts/s':>12}"
+              f"{'speed-up':>10}{'start s':>9}{'stop s':>8}{'up s':>6}{'steady ep/s':>13}{'speed-up':>10}{'CPU s':>8}"
+              f"{'cores':>7}")]
     steady = rows[0].steady_episodes_per_s
-    for r in rows:
-        lines.append(f"  {r.backend:<8}{r.workers:>8}{r.wall_s:>9.1f}{r.episodes_per_s:>12.3f}"
+    for c, r in zip(configs, rows):
+        walls = [x.wall_s for x in runs[c]]
+        span = f"{min(walls):.1f}-{max(walls):.1f}"
+        lines.append(f"  {r.backend:<8}{r.workers:>8}{r.wall_s:>9.1f}{span:>13}{r.episodes_per_s:>12.3f}"
                      f"{r.attempts_per_s:>12.3f}{r.episodes_per_s / base:>9.2f}x{r.startup_s:>9.1f}"
-                     f"{r.workers_up_s:>6.1f}{r.steady_episodes_per_s:>13.3f}{r.steady_episodes_per_s / steady:>9.2f}x"
+                     f"{r.stop_s:>8.1f}{r.workers_up_s:>6.1f}{r.steady_episodes_per_s:>13.3f}{r.steady_episodes_per_s / steady:>9.2f}x"
                      f"{r.cpu_s:>8.1f}{r.cores:>7.2f}")
-    lines.append("  (wall s: the whole run less the backend start; start s: ray.init; up s: until every worker "
-                 "was ready; steady: episodes/s after that; CPU s: worker CPU time in episodes; cores: CPU s / "
-                 "wall s, W on an idle machine)")
+    lines.append("  (wall s: the whole run less the backend start and stop; range: min-max wall over repetitions; "
+                 "start s / stop s: ray.init / ray.shutdown; up s: until every worker was ready; steady: episodes/s after that; CPU s: worker CPU "
+                 "time in episodes; cores: CPU s / wall s, W on an idle machine)")
     lines.append(f"  load average before / after: {load_before} / {_load()} on {os.cpu_count()} CPUs")
-    lines.append(f"  tables identical across configurations (less _s columns): {'yes' if same else 'NO'}")
+    lines.append(f"  tables identical across configurations and repetitions (less _s columns): "
+                 f"{'yes' if same else 'NO'}")
     return "\n".join(lines)

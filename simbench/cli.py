@@ -8,6 +8,7 @@ print one line to stderr and exit 2 before anything is written.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import re
 import sys
@@ -73,6 +74,7 @@ def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
 def cmd_run(args: argparse.Namespace) -> int:
     """Run the benchmark and print Table 4."""
     from simbench.detectors.registry import UnknownDetectorError, get_detector
+    from simbench.policies import weights_digest
     from simbench.progress import make_progress
     from simbench.results_store import StoreError
     from simbench.run import (
@@ -93,12 +95,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out {out} is a file, not a folder")
     try:
-        get_detector(cfg.detector)  # fail before anything is written
+        detector = get_detector(cfg.detector)  # fail before anything is written
     except UnknownDetectorError as exc:
         raise UsageError(str(exc)) from None
     except Exception as exc:  # noqa: BLE001 - e.g. missing weights: one line, nothing written
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UsageError(f"detector {cfg.detector!r} could not be created: {first}") from None
+    cfg = dataclasses.replace(cfg, detector_weights=weights_digest(detector))  # as run_benchmark does
+    del detector
     try:
         check_resumable(cfg, out)
     except ConfigMismatchError as exc:
@@ -223,7 +227,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if unknown or not backends:
             raise UsageError(f"--backends: expected a comma list of local, ray; got {args.backends!r}")
         print(bench_run(args.suite, args.detector, args.track, scenes=args.scenes or 2, trials=args.trials,
-                        workers=args.workers or os.cpu_count() or 1, backends=backends))
+                        workers=args.workers or os.cpu_count() or 1, backends=backends,
+                        repeats=args.repeats or 1))
         return 0
     raise UsageError(f"unknown benchmark {args.what!r}")
 
@@ -312,7 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", default="general", help="track (default general)")
     p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
     p.add_argument("--repeats", type=_positive_int, default=None,
-                   help="timed repetitions (default 20 for 'world', 3 calls per frame for 'detect')")
+                   help="timed repetitions (default 20 for 'world', 3 calls per frame for 'detect', "
+                        "1 interleaved round for 'run')")
     p.add_argument("--scenes", type=_positive_int, default=None,
                    help="scenes per track for 'settle' and 'depth' (default 7) and 'run' (default 2)")
     p.add_argument("--detector", default="antipodal",

@@ -8,9 +8,11 @@ constructor keyword (``weights=PATH``; e.g. a ``module:Class`` plug-in subclass)
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
+from typing import Any
 
-__all__ = ["POLICIES_DIR", "policy_path", "MissingWeightsError"]
+__all__ = ["POLICIES_DIR", "policy_path", "MissingWeightsError", "weights_digest"]
 
 POLICIES_DIR: Path = Path(__file__).resolve().parents[1] / "policies"
 
@@ -26,3 +28,20 @@ def policy_path(detector: str, filename: str = "model.pt") -> Path:
         raise MissingWeightsError(
             f"no weights for detector {detector!r} at {path} (train them with `simbench train {detector}`)")
     return path
+
+
+def weights_digest(detector: Any) -> str:
+    """SHA-256 (16 hex) of the weights file a detector loaded, "" for one without weights.
+
+    A learned detector keeps the path it loaded in ``detector.weights``. The digest joins a
+    run's configuration hash, so a run resumed after the weights changed (retrained, another
+    ``weights=``) is refused instead of mixing episodes of two models in one table.
+    """
+    path = getattr(detector, "weights", None)
+    if not isinstance(path, (str, Path)) or not Path(path).is_file():
+        return ""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]

@@ -57,6 +57,7 @@ class RayPool:
             else:
                 ray.init(num_cpus=workers, **kwargs)
         self.startup_s = time.perf_counter() - t0
+        self.stop_s = 0.0  # ray.shutdown() of a Ray this pool started (timed in close)
         self._cls = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(_RayWorker)
         self._actors: dict[int, Any] = {}
         self._refs: dict[Any, tuple[int, str]] = {}
@@ -111,4 +112,6 @@ class RayPool:
         self._actors.clear()
         self._refs.clear()
         if self._owns:
+            t0 = time.perf_counter()
             self._ray.shutdown()
+            self.stop_s = time.perf_counter() - t0

@@ -16,6 +16,7 @@ and not how they are computed (workers, backend, video, the directory).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -33,6 +34,7 @@ from typing import Any
 import pandas as pd
 
 from simbench.config import Suite, parse_suite
+from simbench.policies import weights_digest
 from simbench.progress import PlainProgress, Progress
 from simbench.records import attempts_frame, episodes_frame, write_parquet
 from simbench.report import render_report
@@ -78,6 +80,7 @@ class RunConfig:
     seed: int = 0
     detect_timeout: float | None = 30.0  # seconds; None = no limit
     suite_toml: str = ""  # the suite file's text, kept in the manifest so --resume can rebuild it
+    detector_weights: str = ""  # digest of the detector's weights file (policies.weights_digest); "" = none
 
     def episode_keys(self) -> list[EpisodeKey]:
         return [(t, s, k) for t in self.tracks for s in range(1, self.scenes + 1) for k in range(self.trials)]
@@ -85,8 +88,11 @@ class RunConfig:
     def hashed(self) -> dict[str, Any]:
         suite = self.suite.to_dict()
         suite.pop("source", None)  # the same suite loaded from another path is the same suite
-        return {"suite": suite, "detector": self.detector, "tracks": list(self.tracks), "scenes": self.scenes,
-                "trials": self.trials, "seed": self.seed, "detect_timeout": self.detect_timeout}
+        out = {"suite": suite, "detector": self.detector, "tracks": list(self.tracks), "scenes": self.scenes,
+               "trials": self.trials, "seed": self.seed, "detect_timeout": self.detect_timeout}
+        if self.detector_weights:  # only learned detectors: older weightless runs keep their hash
+            out["detector_weights"] = self.detector_weights
+        return out
 
     def config_hash(self) -> str:
         text = json.dumps(self.hashed(), sort_keys=True, default=str)
@@ -269,8 +275,9 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
 
     opts = options or RunOptions()
     display = progress if isinstance(progress, Progress) else PlainProgress(progress)
-    resuming = check_resumable(cfg, out)
     detector = get_detector(cfg.detector)  # fails here, before any worker starts
+    cfg = dataclasses.replace(cfg, detector_weights=weights_digest(detector))
+    resuming = check_resumable(cfg, out)
     info = {"name": getattr(detector, "name", cfg.detector),
             "needs_privileged": bool(getattr(detector, "needs_privileged", False)),
             "class": f"{type(detector).__module__}.{type(detector).__qualname__}"}

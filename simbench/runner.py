@@ -61,6 +61,7 @@ class RunCallbacks:
 @dataclass
 class RunStats:
     startup_s: float = 0.0  # backend start (Ray's ray.init); worker imports are in the episodes
+    stop_s: float = 0.0  # backend stop (Ray's ray.shutdown), the counterpart of startup_s
     workers_up_s: float = 0.0  # from the backend's start to every worker ready (imports, detector built)
     wall_s: float = 0.0
     worker_deaths: int = 0
@@ -102,6 +103,7 @@ class Scheduler:
 
 class _Pool(Protocol):
     startup_s: float
+    stop_s: float
 
     def start(self) -> None: ...
     def submit(self, slot: int, key: EpisodeKey) -> None: ...
@@ -141,7 +143,7 @@ class LocalPool:
     """W ``spawn`` processes running :func:`simbench.worker.worker_main`."""
 
     def __init__(self, spec: WorkerSpec, workers: int) -> None:
-        self.spec, self.workers, self.startup_s = spec, workers, 0.0
+        self.spec, self.workers, self.startup_s, self.stop_s = spec, workers, 0.0, 0.0
         self._ctx = mp.get_context("spawn")
         self._procs: dict[int, tuple[Any, Connection]] = {}
 
@@ -325,6 +327,7 @@ def run_episodes(spec: WorkerSpec, keys: list[EpisodeKey], callbacks: RunCallbac
             callbacks.on_tick(sum(1 for s in slots if s.key))
     finally:
         pool.close()
+    stats.stop_s = pool.stop_s
     stats.wall_s = time.perf_counter() - t_start
     return stats
 

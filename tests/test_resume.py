@@ -146,3 +146,41 @@ def test_one_writer_at_a_time_and_the_config_hash_guard(tmp_path):
     store.close()
     with pytest.raises(StoreError, match="configuration"):
         ResultsStore(tmp_path).open("other")
+
+
+WEIGHTED_PLUGIN = '''
+from pathlib import Path
+from my_detector import TopDownCentre
+
+
+class Weighted(TopDownCentre):
+    """TopDownCentre that "loads" a weights file (its bytes are ignored)."""
+
+    def __init__(self, weights):
+        self.weights = Path(weights)
+        self.weights.read_bytes()
+'''
+
+
+def test_resume_after_the_weights_changed_is_refused(tmp_path, monkeypatch, capsys):
+    """A learned detector's weights digest is part of the configuration: retrained weights in
+    the same --out must not be mixed with the episodes of the old ones."""
+    (tmp_path / "weighted_plugin.py").write_text(WEIGHTED_PLUGIN)
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    weights = tmp_path / "model.pt"
+    weights.write_bytes(b"first model")
+    suite = write_suite(tmp_path)
+    out = tmp_path / "run"
+    argv = ["run", "--detector", f"weighted_plugin:Weighted[weights={weights}]", "--suite", str(suite),
+            "--scenes", "1", "--trials", "1", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["config"]["hashed"]["detector_weights"]) == 16
+    assert main(argv) == 0  # same weights: resumes, plays nothing
+    capsys.readouterr()
+    weights.write_bytes(b"retrained model")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "refusing to resume" in err and "detector_weights" in err
+    assert len(_episode_lines(out / STORE_NAME)) == 1

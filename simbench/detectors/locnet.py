@@ -45,7 +45,8 @@ class LocNetDetector(Detector):
 
     def __init__(self, weights: str | Path | None = None, num_threads: int | None = 1,
                  **search: float | tuple[float, ...]) -> None:
-        self.model = load_locnet(weights if weights is not None else policy_path("locnet"))
+        self.weights = Path(weights) if weights is not None else policy_path("locnet")
+        self.model = load_locnet(self.weights)
         self.params = SearchParams(**search)  # type: ignore[arg-type]
         self.num_threads = num_threads
 

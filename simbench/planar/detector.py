@@ -46,6 +46,7 @@ class PlanarDetector(Detector):
     def __init__(self, weights: str | Path | None = None, threshold: float = 0.1,
                  min_distance: int = 5, max_grasps: int = 50, threads: int | None = 1) -> None:
         path = Path(weights) if weights is not None else policy_path(self.arch)
+        self.weights = path  # hashed into a run's configuration (policies.weights_digest)
         self.net, self.cfg = load_net(path)
         if self.cfg.arch != self.arch:
             raise ValueError(f"{path} holds a {self.cfg.arch} model, not {self.arch}")
