@@ -44,6 +44,7 @@ __all__ = [
     "box_corners_world",
     "closing_region",
     "collision_free",
+    "enclosing_widths",
     "gripper_boxes",
     "lowest_fingertip_z",
     "points_between_fingers",
@@ -247,6 +248,40 @@ def closing_region(widths: ArrayLike, depths: ArrayLike,
     h = np.stack([np.full_like(w, geometry.pad_length / 2), w / 2,
                   np.full_like(w, geometry.pad_width / 2)], -1)
     return c[:, None], h[:, None]
+
+
+def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
+                     margin: float = 0.005, geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                     tree: cKDTree | None = None) -> FloatArray:
+    """``(N,)`` the width that encloses the points between the pads, NaN where there are none.
+
+    The pads close symmetrically about the grasp centre, so the points they will meet are the
+    ones in the closing region at full opening (:func:`closing_region` with ``max_opening``)
+    and the width that just encloses them is ``2·max|y|``; ``margin`` is added (noisy depth,
+    the object's unseen far side) and the result clipped to ``max_opening``.
+    """
+    P, T, _, d = _as_inputs(points_world, grasp_poses_world, 0.0, depths)
+    n = T.shape[0]
+    out = np.full(n, np.nan)
+    if n == 0 or len(P) == 0:
+        return out
+    g = geometry
+    c, h = closing_region(np.full(n, g.max_opening), d, g)
+    c, h = c[:, 0], h[:, 0]
+    R, t = T[:, :3, :3], T[:, :3, 3]
+    tr = tree if tree is not None else cKDTree(P)
+    lists = tr.query_ball_point(np.einsum("nij,nj->ni", R, c) + t, float(np.linalg.norm(h[0])) * (1 + 1e-9),
+                                return_sorted=False)
+    sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=n)
+    pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=int(sizes.sum()))
+    grasp = np.repeat(np.arange(n), sizes)
+    rel = np.einsum("nji,nj->ni", R[grasp], P[pidx] - t[grasp])  # grasp frame
+    inside = np.all(np.abs(rel - c[grasp]) <= h[grasp], axis=1)
+    half_w = np.zeros(n)
+    np.maximum.at(half_w, grasp[inside], np.abs(rel[inside, 1]))
+    has = np.bincount(grasp[inside], minlength=n) > 0
+    out[has] = np.minimum(2.0 * half_w[has] + margin, g.max_opening)
+    return out
 
 
 def points_between_fingers(points_world: ArrayLike, grasp_poses_world: ArrayLike,

@@ -17,6 +17,7 @@ from simbench.grasps import grasp_to_tcp
 from simbench.gripper_model import (
     DEFAULT_GEOMETRY,
     collision_free,
+    enclosing_widths,
     gripper_boxes,
     points_between_fingers,
 )
@@ -166,6 +167,21 @@ def test_collision_free_batched_matches_bruteforce() -> None:
     lo = np.stack([d - 0.035, -w / 2, np.full(n, -0.011)], -1)[:, None]
     hi = np.stack([d, w / 2, np.full(n, 0.011)], -1)[:, None]
     np.testing.assert_array_equal(cnt, np.all((local >= lo) & (local <= hi), -1).sum(1))
+
+
+def test_enclosing_widths_measure_the_points_between_the_pads() -> None:
+    T = _topdown(0.0, 0.0, 0.10, 0.0)   # closing along world x; fingertips at z = 0.10 − d
+    d = 0.03
+    z = 0.10 - d + 0.01                 # 1 cm above the fingertips: between the pads
+    box = np.array([[-0.02, 0.0, z], [0.015, 0.005, z], [0.0, -0.005, z]])   # 2 cm to one side
+    far = np.array([[0.0, 0.0, z + 0.05]])                                  # behind the pads
+    w = enclosing_widths(np.vstack([box, far]), np.stack([T, T]), [d, d], margin=0.004)
+    closing = T[:3, 1]
+    half = np.abs(box @ closing).max()
+    np.testing.assert_allclose(w, 2 * half + 0.004)   # symmetric pads: twice the far side
+    assert np.isnan(enclosing_widths(far, T[None], [d])[0])   # nothing between the pads
+    edge = np.array([[0.04, 0.0, z]])   # inside the full opening: the stroke clips the width
+    assert enclosing_widths(edge, T[None], [d], margin=0.02)[0] == DEFAULT_GEOMETRY.max_opening
 
 
 # --------------------------------------------------------------------------- antipodal

@@ -9,10 +9,15 @@ Per frame (seed 000 §3, inference):
    graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
    scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
    the ``per_seed`` best cells of each seed into GraspNet rows (camera frame);
-3. grasps whose pre-shaped gripper would hit the observed cloud or the table are removed
+3. with ``width="cloud"`` (default) each grasp's width is re-measured on the observed cloud:
+   the opening that encloses the points between the pads plus ``width_margin``
+   (:func:`simbench.gripper_model.enclosing_widths`) — a simbench post-processing step, not
+   seed 000's: the shipped width head has not learned more than the mean width (model card);
+   ``width="net"`` keeps the network's widths;
+4. grasps whose pre-shaped gripper would hit the observed cloud or the table are removed
    (:func:`simbench.gripper_model.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
-4. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+5. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
 
 Weights: ``policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
 or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
@@ -30,7 +35,7 @@ from simbench.detectors.antipodal_sampling import grasp_nms
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
 from simbench.grasps import GraspSet
-from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free
+from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free, enclosing_widths
 from simbench.learning.ga_grasp_net import GAGraspConfig, GAGraspNet
 from simbench.learning.grasp_head import decode_grasps
 from simbench.learning.targets import build_input
@@ -57,7 +62,9 @@ class GAGraspDetector(Detector):
 
     def __init__(self, weights: str | Path | None = None, per_seed: int = 2, top_k: int = 100,
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, width: str = "cloud", width_margin: float = 0.02) -> None:
+        if width not in ("cloud", "net"):
+            raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         self.weights = Path(weights) if weights is not None else policy_path("ga_grasp")
         self.net, self.modalities = load_model(self.weights)
         self.cfg = self.net.cfg
@@ -66,6 +73,7 @@ class GAGraspDetector(Detector):
         self.min_score = min_score
         self.collision_check = collision_check
         self.threads = threads
+        self.width, self.width_margin = width, width_margin
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -89,6 +97,12 @@ class GAGraspDetector(Detector):
         rows = rows[np.isfinite(rows).all(axis=1) & (rows[:, 0] > self.min_score)]
         if len(rows) == 0:
             return GraspSet.empty()
+        if self.width == "cloud":
+            poses_cam = np.tile(np.eye(4), (len(rows), 1, 1))
+            poses_cam[:, :3, :3], poses_cam[:, :3, 3] = rows[:, 4:13].reshape(-1, 3, 3), rows[:, 13:16]
+            w = enclosing_widths(voxel_xyz.double().numpy(), poses_cam, rows[:, 3], self.width_margin,
+                                 DEFAULT_GEOMETRY)
+            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
         R_cam = rows[:, 4:13].reshape(-1, 3, 3)
         R_w = np.einsum("ij,njk->nik", T[:3, :3], R_cam)
