@@ -9,15 +9,21 @@ Per frame (seed 000 §3, inference):
    graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
    scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
    the ``per_seed`` best cells of each seed into GraspNet rows (camera frame);
-3. with ``width="cloud"`` (default) each grasp's width is re-measured on the observed cloud:
-   the opening that encloses the points between the pads plus ``width_margin``
+3. the ``candidates`` (1024) best-scored grasps go on; the observed cloud for steps 4–5 is
+   the valid depth pixels thinned to ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the
+   network's ~10 k voxels instead);
+4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
+   opening that encloses the points between the pads plus ``width_margin`` (2 cm)
    (:func:`simbench.gripper_model.enclosing_widths`) — a simbench post-processing step, not
    seed 000's: the shipped width head has not learned more than the mean width (model card);
    ``width="net"`` keeps the network's widths;
-4. grasps whose pre-shaped gripper would hit the observed cloud or the table are removed
+5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.gripper_model.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
-5. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+6. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+
+The step-3/4 settings were chosen on training scenes 101–110 (2 views each, `simbench eval-ap
+--split train --max-scenes 10 --max-views 2`), never on the test split: docs/detectors/ga_grasp.md.
 
 Weights: ``policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
 or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
@@ -41,6 +47,7 @@ from simbench.learning.grasp_head import decode_grasps
 from simbench.learning.targets import build_input
 from simbench.learning.train import config_from_dict
 from simbench.policies import policy_path
+from simbench.sensing.pointcloud import depth_to_valid_points
 
 __all__ = ["GAGraspDetector", "load_model"]
 
@@ -62,9 +69,12 @@ class GAGraspDetector(Detector):
 
     def __init__(self, weights: str | Path | None = None, per_seed: int = 2, top_k: int = 100,
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
-                 seed: int = 0, width: str = "cloud", width_margin: float = 0.02) -> None:
+                 seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
+                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 1024) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
+        if cloud not in ("full", "voxels"):
+            raise ValueError(f"cloud must be 'full' or 'voxels', got {cloud!r}")
         self.weights = Path(weights) if weights is not None else policy_path("ga_grasp")
         self.net, self.modalities = load_model(self.weights)
         self.cfg = self.net.cfg
@@ -74,6 +84,8 @@ class GAGraspDetector(Detector):
         self.collision_check = collision_check
         self.threads = threads
         self.width, self.width_margin = width, width_margin
+        self.cloud, self.cloud_points = cloud, cloud_points
+        self.candidates = candidates
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -97,10 +109,21 @@ class GAGraspDetector(Detector):
         rows = rows[np.isfinite(rows).all(axis=1) & (rows[:, 0] > self.min_score)]
         if len(rows) == 0:
             return GraspSet.empty()
+        # Only the best-scored candidates go on to the (per-grasp) width and collision steps:
+        # the output is at most top_k after NMS anyway, and these steps dominate the CPU time.
+        rows = rows[np.argsort(-rows[:, 0], kind="stable")[: self.candidates]]
+        # The observed cloud the widths and the collision check use: the valid depth pixels
+        # thinned by a stride to at most ``cloud_points`` ("full") or the network's 5 mm
+        # voxels ("voxels", ~10 k points).
+        if self.cloud == "full":
+            cloud_cam = depth_to_valid_points(depth, obs.K)
+            cloud_cam = cloud_cam[::max(1, -(-len(cloud_cam) // self.cloud_points))]
+        else:
+            cloud_cam = voxel_xyz.double().numpy()
         if self.width == "cloud":
             poses_cam = np.tile(np.eye(4), (len(rows), 1, 1))
             poses_cam[:, :3, :3], poses_cam[:, :3, 3] = rows[:, 4:13].reshape(-1, 3, 3), rows[:, 13:16]
-            w = enclosing_widths(voxel_xyz.double().numpy(), poses_cam, rows[:, 3], self.width_margin,
+            w = enclosing_widths(cloud_cam, poses_cam, rows[:, 3], self.width_margin,
                                  DEFAULT_GEOMETRY)
             rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
@@ -109,7 +132,7 @@ class GAGraspDetector(Detector):
         t_w = rows[:, 13:16] @ T[:3, :3].T + T[:3, 3]
         keep = np.arange(len(rows))
         if self.collision_check:
-            cloud = voxel_xyz.double().numpy() @ T[:3, :3].T + T[:3, 3]
+            cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
             table_z = estimate_table_height(cloud[:, 2])
             poses = np.tile(np.eye(4), (len(rows), 1, 1))
             poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
