@@ -12,7 +12,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["POLICIES_DIR", "policy_path", "MissingWeightsError", "weights_digest"]
+__all__ = ["POLICIES_DIR", "MissingWeightsError", "policy_path", "weights_digest"]
 
 POLICIES_DIR: Path = Path(__file__).resolve().parents[1] / "policies"
 

@@ -40,6 +40,7 @@ from simbench.detectors.antipodal import estimate_table_height
 from simbench.detectors.antipodal_sampling import grasp_nms
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
+from simbench.detectors.torch_threads import torch_threads
 from simbench.grasps import GraspSet
 from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free, enclosing_widths
 from simbench.learning.ga_grasp_net import GAGraspConfig, GAGraspNet
@@ -100,9 +101,7 @@ class GAGraspDetector(Detector):
         depth = np.where(valid, depth, 0.0).astype(np.float32)
         x, voxel_xyz = build_input(obs.rgb, depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
                                    self.modalities, self._rng)
-        if self.threads is not None:
-            torch.set_num_threads(self.threads)
-        with torch.no_grad():
+        with torch_threads(self.threads), torch.no_grad():
             out = self.net(x, voxel_xyz=voxel_xyz)
         rows = decode_grasps(out, self.cfg.max_width, self.cfg.grasp_height, self.per_seed)[0]
         rows = rows.double().numpy()

@@ -22,6 +22,7 @@ import torch
 
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
+from simbench.detectors.torch_threads import torch_threads
 from simbench.grasps import GraspSet
 from simbench.locnet.net import LocNet, LocNetConfig
 from simbench.locnet.search import SearchParams, feasible_grasp_search
@@ -53,14 +54,8 @@ class LocNetDetector(Detector):
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
         x = network_input(np.asarray(obs.rgb), np.asarray(obs.depth), np.asarray(obs.K), cfg.scale)
-        prev = torch.get_num_threads()
-        if self.num_threads:
-            torch.set_num_threads(self.num_threads)
-        try:
-            with torch.no_grad():
-                logits, feats = self.model(torch.from_numpy(x)[None])
-        finally:
-            torch.set_num_threads(prev)
+        with torch_threads(self.num_threads), torch.no_grad():
+            logits, feats = self.model(torch.from_numpy(x)[None])
         prob = torch.sigmoid(logits[0]).numpy()
 
         def class_prob_at(v: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -21,11 +21,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from simbench.detectors.antipodal import AntipodalDetector
 from simbench.detectors.base import Detector, Observation
 from simbench.detectors.registry import register
+from simbench.detectors.torch_threads import torch_threads
 from simbench.grasps import GraspSet
 from simbench.monodepth.predict import (
     DEFAULT_TAU_M,
@@ -58,9 +57,8 @@ class MonoDepthDetector(Detector):
 
     def predict(self, obs: Observation) -> DepthPrediction:
         """Depth of ``obs`` from its RGB and camera only."""
-        if self.threads is not None:
-            torch.set_num_threads(self.threads)
-        return predict_depth(self.model, obs.rgb, obs.K, obs.world_T_cam, self.table_z, self.tau)
+        with torch_threads(self.threads):
+            return predict_depth(self.model, obs.rgb, obs.K, obs.world_T_cam, self.table_z, self.tau)
 
     def detect(self, obs: Observation) -> GraspSet:
         pred = self.predict(obs)

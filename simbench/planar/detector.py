@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from simbench.detectors.base import Detector, Observation
+from simbench.detectors.torch_threads import torch_threads
 from simbench.grasps import GraspSet
 from simbench.planar.crops import centre_crop, depth_input, rgb_input
 from simbench.planar.decode import decode_maps
@@ -59,14 +60,8 @@ class PlanarDetector(Detector):
         d_in, metric = depth_input(obs.depth, crop)
         x = d_in[None] if self.cfg.in_channels == 1 else np.concatenate(
             [d_in[None], rgb_input(obs.rgb, crop)])
-        prev = torch.get_num_threads()
-        if self.threads:
-            torch.set_num_threads(self.threads)
-        try:
-            with torch.inference_mode():
-                out = self.net(torch.from_numpy(np.ascontiguousarray(x))[None])[0].numpy()
-        finally:
-            torch.set_num_threads(prev)
+        with torch_threads(self.threads), torch.inference_mode():
+            out = self.net(torch.from_numpy(np.ascontiguousarray(x))[None])[0].numpy()
         return out, metric
 
     def detect(self, obs: Observation) -> GraspSet:
