@@ -227,7 +227,8 @@ class AntipodalDetector(Detector):
             d_lim = (z_top - table_z - self.fingertip_clearance) / -a_z - g.pad_length / 2
         d = np.minimum(self.pad_depths[None, None], d_lim[..., None])  # (S, A, D)
         ok = np.isfinite(xtop)[..., None] & (d >= 0.008)
-        tip = np.where(ok, xtop[..., None] + d + g.pad_length / 2, -np.inf)
+        with np.errstate(invalid="ignore"):  # inf + -inf where no surface: masked by ok
+            tip = np.where(ok, xtop[..., None] + d + g.pad_length / 2, -np.inf)
         F = strip[:, :, None] & (x[:, :, None] <= tip[..., None].astype(np.float32))  # (S,A,D,K)
         yb = y[:, :, None]
         ymax = np.where(F, yb, -np.inf).max(-1).astype(np.float64)
