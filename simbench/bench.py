@@ -75,10 +75,9 @@ def bench_depth(suite_name: str, scenes: int = 7, seed: int = 0) -> str:
     (target <= 5 %), and the RMS error on background (table) interiors against the D435
     formula z^2 * subpixel / (f * baseline) at the same mean depth (target within 2x).
     """
-    from simbench.episode import SceneRuntime, _State, observe
+    from simbench.episode import SceneRuntime, first_observation
     from simbench.sensing.depth_stats import depth_error_stats
     from simbench.sensing.noise_opaque import axial_rms
-    from simbench.world.trial import start_trial
 
     suite = load_suite(suite_name)
     lines = [f"simbench bench depth — suite {suite.name}, scenes 1..{scenes}, trial 0, seed {seed}",
@@ -90,9 +89,7 @@ def bench_depth(suite_name: str, scenes: int = 7, seed: int = 0) -> str:
         fx = 0.0
         for scene in range(1, scenes + 1):
             rt = SceneRuntime.build(suite, track, scene)
-            _, seeds = start_trial(rt.scene, rt.data, suite, 0, seed)
-            state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-            obs, frame = observe(rt, np.random.default_rng(seeds.noise), state, privileged=False)
+            obs, frame = first_observation(rt, 0, seed, privileged=False)
             stats = depth_error_stats(obs.depth, frame.depth, frame.segmentation, rt.scene.info.object_kinds)
             for kind, s in stats.items():
                 if s["pixels"] > 0:
@@ -169,8 +166,7 @@ def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats
     import torch
 
     from simbench.detectors.registry import get_detector
-    from simbench.episode import SceneRuntime, _State, observe
-    from simbench.world.trial import start_trial
+    from simbench.episode import SceneRuntime, first_observation
 
     torch.set_num_threads(threads)
     suite = load_suite(suite_name)
@@ -178,9 +174,7 @@ def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats
     for track in suite.tracks:
         for scene in range(1, scenes + 1):
             rt = SceneRuntime.build(suite, track, scene)
-            _, seeds = start_trial(rt.scene, rt.data, suite, 0, seed)
-            state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-            obs, _ = observe(rt, np.random.default_rng(seeds.noise), state, privileged=True)
+            obs, _ = first_observation(rt, 0, seed, privileged=True)
             frames.setdefault(track, []).append(obs)
             rt.close()
     h, w = next(iter(frames.values()))[0].depth.shape

@@ -120,6 +120,18 @@ def observe(rt: SceneRuntime, rng: np.random.Generator, state: _State,
     return obs, frame
 
 
+def first_observation(rt: SceneRuntime, trial: int, seed: int,
+                      privileged: bool) -> tuple[Observation, RGBDFrame]:
+    """Start ``trial`` of a built scene (seeded drop and settle) and render its first wrist frame.
+
+    What a detector sees first in that episode of ``simbench run`` (same seeds, same noise),
+    for benchmarks, exports and tests that need one real frame.
+    """
+    _, seeds = start_trial(rt.scene, rt.data, rt.suite, trial, seed)
+    state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
+    return observe(rt, np.random.default_rng(seeds.noise), state, privileged=privileged)
+
+
 def _wrist_turn(tcp: np.ndarray, home: np.ndarray) -> float:
     """Angle (rad) between the TCP closing axes of a pose and the home pose."""
     return float(np.arccos(np.clip(np.dot(tcp[:3, 1], home[:3, 1]), -1.0, 1.0)))

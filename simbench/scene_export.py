@@ -18,8 +18,7 @@ import mujoco
 import numpy as np
 
 from simbench.config import load_suite
-from simbench.episode import SceneRuntime, _State, observe
-from simbench.world.trial import start_trial
+from simbench.episode import SceneRuntime, first_observation
 
 
 def render_overview(model: mujoco.MjModel, data: mujoco.MjData, width: int = 640, height: int = 480) -> np.ndarray:
@@ -41,9 +40,7 @@ def export_scene(suite_name: str, track: str, scene: int, trial: int, seed: int,
     out.mkdir(parents=True, exist_ok=True)
     rt = SceneRuntime.build(suite, track, scene)
     try:
-        _, seeds = start_trial(rt.scene, rt.data, suite, trial, seed)
-        state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-        obs, frame = observe(rt, np.random.default_rng(seeds.noise), state, privileged=False)
+        obs, frame = first_observation(rt, trial, seed, privileged=False)
         files = {
             "rgb.png": lambda p: cv2.imwrite(str(p), cv2.cvtColor(obs.rgb, cv2.COLOR_RGB2BGR)),
             "depth.png": lambda p: cv2.imwrite(str(p), np.clip(np.round(obs.depth * 1000), 0, 65535).astype(np.uint16)),

@@ -15,9 +15,8 @@ import numpy as np
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.config import load_suite
 from simbench.detectors.base import Observation
-from simbench.episode import SceneRuntime, _State, observe
+from simbench.episode import SceneRuntime, first_observation
 from simbench.grasps import GraspSet
-from simbench.world.trial import start_trial
 
 
 @functools.lru_cache(maxsize=4)
@@ -26,9 +25,7 @@ def rendered_frame(track: str = "general", scene: int = 1) -> Observation:
     suite = load_suite("table4")
     rt = SceneRuntime.build(suite, track, scene)
     try:
-        _, seeds = start_trial(rt.scene, rt.data, suite, trial=0, seed=0)
-        state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-        obs, _ = observe(rt, np.random.default_rng(seeds.noise), state, privileged=True)
+        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
     finally:
         rt.close()
     return obs

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 
 from simbench.detectors.antipodal import estimate_table_height
 from simbench.detectors.antipodal_sampling import grasp_nms
@@ -119,24 +120,23 @@ class GAGraspDetector(Detector):
             cloud_cam = cloud_cam[::max(1, -(-len(cloud_cam) // self.cloud_points))]
         else:
             cloud_cam = voxel_xyz.double().numpy()
-        if self.width == "cloud":
-            poses_cam = np.tile(np.eye(4), (len(rows), 1, 1))
-            poses_cam[:, :3, :3], poses_cam[:, :3, 3] = rows[:, 4:13].reshape(-1, 3, 3), rows[:, 13:16]
-            w = enclosing_widths(cloud_cam, poses_cam, rows[:, 3], self.width_margin,
-                                 DEFAULT_GEOMETRY)
-            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
+        # One set of world-frame grasp poses, one world cloud and one k-d tree serve both the
+        # width step and the collision check (both are frame-invariant point-in-box queries).
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
-        R_cam = rows[:, 4:13].reshape(-1, 3, 3)
-        R_w = np.einsum("ij,njk->nik", T[:3, :3], R_cam)
+        R_w = np.einsum("ij,njk->nik", T[:3, :3], rows[:, 4:13].reshape(-1, 3, 3))
         t_w = rows[:, 13:16] @ T[:3, :3].T + T[:3, 3]
+        poses = np.tile(np.eye(4), (len(rows), 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
+        cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
+        tree = cKDTree(cloud)
+        if self.width == "cloud":
+            w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
+            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         keep = np.arange(len(rows))
         if self.collision_check:
-            cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
             table_z = estimate_table_height(cloud[:, 2])
-            poses = np.tile(np.eye(4), (len(rows), 1, 1))
-            poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
             free = collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
-                                  geometry=DEFAULT_GEOMETRY)
+                                  geometry=DEFAULT_GEOMETRY, tree=tree)
             keep = np.flatnonzero(free)
             if keep.size == 0:
                 return GraspSet.empty()

@@ -26,8 +26,7 @@ import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.config import load_suite
 from simbench.detectors.base import Observation
 from simbench.detectors.hudr import HUDRDetector
-from simbench.episode import SceneRuntime, _State, observe
-from simbench.world.trial import start_trial
+from simbench.episode import SceneRuntime, first_observation
 
 
 def render(track: str, scene: int) -> Observation:
@@ -35,9 +34,7 @@ def render(track: str, scene: int) -> Observation:
     suite = load_suite("table4")
     rt = SceneRuntime.build(suite, track, scene)
     try:
-        _, seeds = start_trial(rt.scene, rt.data, suite, trial=0, seed=0)
-        state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-        obs, _ = observe(rt, np.random.default_rng(seeds.noise), state, privileged=True)
+        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
     finally:
         rt.close()
     return obs

@@ -36,15 +36,12 @@ def fraction_on_objects(grasp_t: np.ndarray, obs, radius: float = 0.02) -> float
 def _frame(track: str, scene: int):
     import simbench  # noqa: F401  (MUJOCO_GL before mujoco)
     from simbench.config import load_suite
-    from simbench.episode import SceneRuntime, _State, observe
-    from simbench.world.trial import start_trial
+    from simbench.episode import SceneRuntime, first_observation
 
     suite = load_suite("table4")
     rt = SceneRuntime.build(suite, track, scene)
     try:
-        _, seeds = start_trial(rt.scene, rt.data, suite, trial=0, seed=0)
-        state = _State(active=np.ones(len(rt.scene.info.objects), dtype=bool))
-        obs, _ = observe(rt, np.random.default_rng(seeds.noise), state, privileged=True)
+        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
     finally:
         rt.close()
     return obs
