@@ -40,6 +40,10 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         return _usage(f"--out {out} is a file, not a folder")
+    if args.init is not None and not Path(args.init).is_file():
+        return _usage(f"--init {args.init}: no such file")
+    if not 0.0 <= args.view_spread_deg <= 90.0:
+        return _usage("--view-spread-deg must be between 0 and 90")
     try:
         modalities = parse_modalities(args.modalities)
     except ValueError as exc:
@@ -62,6 +66,9 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
             device=args.device,
             modalities=modalities,
             checkpoint_every=args.checkpoint_every,
+            view_spread_deg=args.view_spread_deg,
+            soft_targets=not args.hard_targets,
+            init_weights=args.init,
             log=log,
         )
     except ValueError as exc:
@@ -95,6 +102,13 @@ def add_learning_commands(sub: Any) -> None:
                    help="auto = CUDA if available else CPU (default auto)")
     g.add_argument("--checkpoint-every", type=_positive_int, default=100,
                    help="write checkpoint.pt every N steps (default 100; always at the end)")
+    g.add_argument("--view-spread-deg", type=float, default=20.0,
+                   help="a label counts for every network view within this angle of its approach "
+                        "(our labels use 24 views, the network 300; 0 = nearest view only; default 20)")
+    g.add_argument("--hard-targets", action="store_true",
+                   help="one-hot angle/depth CE targets (the argmax cell) instead of the score-weighted ones")
+    g.add_argument("--init", default=None, metavar="MODEL_PT",
+                   help="start a fresh run from these weights (same network options), e.g. policies/ga_grasp/model.pt")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")
     g.set_defaults(func=cmd_train_ga_grasp)
     for module in _TRAIN_COMMAND_MODULES:

@@ -18,6 +18,13 @@ targets.  Choices made here (documented deviations are marked †):
     - ``L_a = CE(logsumexp_d s[:, d], a*)`` over P (angle classification,
       EconomicGrasp);
     - ``L_d = CE(s[a*, :], d*)`` over P (depth classification at the GT angle);
+    - † with ``soft=True`` (what ``simbench train`` uses since the 5250-step weights) the
+      one-hot targets become distributions over the *positive* cells,
+      ``p_a ∝ max_d q[a, d]`` and ``p_d ∝ q[a*, d]``, and CE is ``−Σ p log softmax``: our
+      labels often hold several cells of equal score (μ = 0.1 on many angles of a box),
+      and the one-hot target then names one of them by index order, which no network can
+      predict.  The soft CE has a floor (the target's entropy), so its values are not
+      comparable to the one-hot ones;
     - ``L_s = mean over all cells of −[q log σ(s) + (1 − q) log(1 − σ(s))]`` —
       † the two-class cross-entropy with soft targets q, because the seed's output
       holds one score per (angle, depth) (M × A × D × 2) rather than
@@ -79,8 +86,12 @@ def ga_grasp_loss(
     out: dict[str, Any],
     targets: dict[str, torch.Tensor],
     weights: LossWeights | None = None,
+    soft: bool = False,
 ) -> dict[str, torch.Tensor]:
-    """Eq. (1). Returns ``{"loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w"}`` (scalars)."""
+    """Eq. (1). Returns ``{"loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w"}`` (scalars).
+
+    ``soft``: angle/depth CE against the score-weighted positive cells (module docstring).
+    """
     w = weights or LossWeights()
     zero = out["grasp_preds"].sum() * 0.0
     L_gp = (
@@ -106,8 +117,15 @@ def ga_grasp_loss(
         if bool(pos.any()):
             sf = s.reshape(B * M, A, D)[pos]
             a_star, d_star = best[pos] // D, best[pos] % D
-            L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), a_star)
-            L_d = F.cross_entropy(sf[torch.arange(len(sf)), a_star], d_star)
+            if soft:
+                qp = q.reshape(B * M, A, D)[pos]
+                qa = qp.amax(-1)
+                qd = qp[torch.arange(len(qp)), a_star]
+                L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), qa / qa.sum(-1, keepdim=True))
+                L_d = F.cross_entropy(sf[torch.arange(len(sf)), a_star], qd / qd.sum(-1, keepdim=True))
+            else:
+                L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), a_star)
+                L_d = F.cross_entropy(sf[torch.arange(len(sf)), a_star], d_star)
         if "grasp_width" in targets:
             m = q > 0
             if bool(m.any()):

@@ -145,6 +145,8 @@ class LabelBins:
     depth: torch.Tensor  # (L,) int64 in [0, D)
     score: torch.Tensor  # (L,) float32 in (0, 1]
     width: torch.Tensor  # (L,) float32 metres
+    approach: torch.Tensor  # (L, 3) float32, R[:, 0]
+    closing: torch.Tensor  # (L, 3) float32, R[:, 1]
 
     def to(self, device: torch.device | str) -> LabelBins:
         return LabelBins(*(getattr(self, f).to(device) for f in self.__dataclass_fields__))
@@ -164,7 +166,8 @@ def bin_labels(
     r = r[r[:, 0] > 0]
     if len(r) == 0:
         z = torch.zeros(0, dtype=torch.int64)
-        return LabelBins(torch.zeros(0, 3), z, z.clone(), z.clone(), torch.zeros(0), torch.zeros(0))
+        return LabelBins(torch.zeros(0, 3), z, z.clone(), z.clone(), torch.zeros(0), torch.zeros(0),
+                         torch.zeros(0, 3), torch.zeros(0, 3))
     R = torch.from_numpy(r[:, 4:13].reshape(-1, 3, 3))
     a = R[:, :, 0]
     views = fibonacci_views(num_views, dtype=torch.float64)
@@ -182,7 +185,34 @@ def bin_labels(
         depth=depth,
         score=torch.from_numpy(r[:, 0]).float().clamp(max=1.0),
         width=torch.from_numpy(r[:, 1]).float(),
+        approach=a.float(),
+        closing=R[:, :, 1].float(),
     )
+
+
+def spread_to_views(lb: LabelBins, views: torch.Tensor, num_angles: int, spread_deg: float
+                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(label, view, angle) triples: each label at every view within ``spread_deg`` of its own.
+
+    A label's approach ``a`` counts for view point ``u`` when ``∠(u, −a) ≤ spread_deg``
+    (its own nearest view always); the in-plane angle is re-measured in that view's frame,
+    ``θ = atan2(R₀[:, 2]·c, R₀[:, 1]·c) mod π`` with ``R₀ = R(−u, 0)`` and ``c`` the label's
+    closing axis (the grasp turned onto the view's approach).  Sorted by label.
+    """
+    L = len(lb)
+    own = torch.stack([torch.arange(L), lb.view, lb.angle], 1)
+    if spread_deg <= 0 or L == 0:
+        return own[:, 0], own[:, 1], own[:, 2]
+    views = views.to(lb.approach)  # dtype and device
+    cos = (-lb.approach) @ views.T  # (L, V)
+    near = cos >= math.cos(math.radians(spread_deg))
+    near[torch.arange(L), lb.view] = True
+    li, vi = torch.nonzero(near, as_tuple=True)  # row-major: sorted by label
+    R0 = viewpoint_to_matrix(-views[vi], torch.zeros(len(vi), dtype=views.dtype, device=views.device))
+    c = lb.closing[li]
+    theta = torch.atan2((R0[:, :, 2] * c).sum(-1), (R0[:, :, 1] * c).sum(-1)) % math.pi
+    angle = torch.round(theta / (math.pi / num_angles)).to(torch.int64) % num_angles
+    return li, vi, angle
 
 
 class SeedTargeter:
@@ -202,10 +232,13 @@ class SeedTargeter:
         num_angles: int,
         num_depths: int,
         seed_radius: float = 0.02,
+        view_spread_deg: float = 0.0,
     ) -> None:
         self.labels = labels
         self.V, self.A, self.D = num_views, num_angles, num_depths
         self.radius = seed_radius
+        self.spread = float(view_spread_deg)
+        self._views = fibonacci_views(num_views)
 
     def one(self, xyz: torch.Tensor, lb: LabelBins) -> dict[str, torch.Tensor]:
         """Targets of one item: ``xyz`` (M, 3) seed positions."""
@@ -224,9 +257,19 @@ class SeedTargeter:
         lb = lb.to(dev)
         near = torch.cdist(xyz.float(), lb.centre) <= self.radius  # (M, L)
         m, l = torch.nonzero(near, as_tuple=True)
-        cell = lb.angle[l] * D + lb.depth[l]  # (P,) in [0, A·D)
+        # Each near label once per view it is spread to (CSR join over the label-sorted triples).
+        pl, pv, pa = (t.to(dev) for t in spread_to_views(lb, self._views, A, self.spread))
+        count = torch.bincount(pl, minlength=len(lb))
+        start = torch.cumsum(count, 0) - count
+        rep = count[l]
+        m = torch.repeat_interleave(m, rep)
+        first = torch.repeat_interleave(start[l], rep)
+        offset = torch.arange(len(m), device=dev) - torch.repeat_interleave(torch.cumsum(rep, 0) - rep, rep)
+        p = first + offset
+        l, view = pl[p], pv[p]
+        cell = pa[p] * D + lb.depth[l]  # (P,) in [0, A·D)
         # Landscape: distinct positive (angle, depth) cells per (seed, view).
-        key = (m * V + lb.view[l]) * (A * D) + cell
+        key = (m * V + view) * (A * D) + cell
         uk = torch.unique(key)
         sv = torch.div(uk, A * D, rounding_mode="floor")
         land.view(-1).index_add_(0, sv, torch.ones(len(sv), device=dev))
@@ -234,7 +277,7 @@ class SeedTargeter:
         land = torch.where(mx > 0, land / mx.clamp_min(1.0), land)
         vidx = land.argmax(dim=1)
         # Score / width at the GT view.
-        at = lb.view[l] == vidx[m]
+        at = view == vidx[m]
         m2, l2, c2 = m[at], l[at], cell[at]
         flat = m2 * (A * D) + c2
         s = lb.score[l2]

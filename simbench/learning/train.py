@@ -168,12 +168,20 @@ def train(
     checkpoint_every: int = 100,
     seed_radius: float = 0.02,
     graspable_radius: float = 0.01,
+    view_spread_deg: float = 20.0,
+    soft_targets: bool = True,
+    init_weights: str | Path | None = None,
     log: Callable[[str], None] | None = None,
 ) -> TrainResult:
     """Train (or resume) GA-Grasp; see the module docstring for the files written.
 
-    Raises ValueError on a bad dataset, a checkpoint whose config differs, or a
-    checkpoint already past ``steps``.
+    ``view_spread_deg`` / ``soft_targets``: :class:`SeedTargeter`'s view spreading and
+    the soft angle/depth CE of :func:`ga_grasp_loss` (0 / False = the targets of the
+    first 5250-step weights).  ``init_weights``: a ``model.pt`` whose weights a *fresh*
+    run starts from (fine-tuning; new optimiser, step 1); ignored when resuming.
+
+    Raises ValueError on a bad dataset, a checkpoint whose config or target settings
+    differ, init weights of another config, or a checkpoint already past ``steps``.
     """
     t_call = time.perf_counter()
     data_dir, out = Path(data_dir), Path(out_dir)
@@ -201,11 +209,21 @@ def train(
             raise ValueError(f"{ckpt_path} was trained with modalities {ck['settings']['modalities']}")
         if ck["step"] > steps:
             raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
+        for key, now in (("view_spread_deg", view_spread_deg), ("soft_targets", soft_targets)):
+            if ck["settings"].get(key, now) != now:
+                raise ValueError(f"{ckpt_path} was trained with {key} = {ck['settings'][key]}")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
+    elif init_weights is not None:
+        init = torch.load(init_weights, map_location=dev, weights_only=False)
+        if init.get("config") != dataclasses.asdict(cfg):
+            raise ValueError(f"--init {init_weights} has another network config than this run")
+        model.load_state_dict(init["model"])
+        if log:
+            log(f"starting from the weights in {init_weights}")
     rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
     settings = {
         "batch_size": batch_size,
@@ -215,6 +233,9 @@ def train(
         "device": str(dev),
         "seed_radius": seed_radius,
         "graspable_radius": graspable_radius,
+        "view_spread_deg": view_spread_deg,
+        "soft_targets": soft_targets,
+        "init_weights": str(init_weights) if init_weights is not None else None,
         "data_dir": str(data_dir),
     }
 
@@ -250,12 +271,12 @@ def train(
         x = SparseTensor(b["x"].coords.to(dev), b["x"].feats.to(dev), 1)
         graspable = b["graspable"].to(dev)
         targeter = SeedTargeter(
-            b["labels"], cfg.num_views, cfg.num_angles, cfg.num_depths, seed_radius
+            b["labels"], cfg.num_views, cfg.num_angles, cfg.num_depths, seed_radius, view_spread_deg
         )
         opt.zero_grad(set_to_none=True)
         out_net = model(x, graspable=graspable, label_fn=targeter, voxel_xyz=b["voxel_xyz"].to(dev))
         targets = {"graspable": graspable, **out_net["seed_targets"]}
-        losses = ga_grasp_loss(out_net, targets)
+        losses = ga_grasp_loss(out_net, targets, soft=soft_targets)
         if not torch.isfinite(losses["loss"]):
             raise FloatingPointError(f"non-finite loss at step {step}: {losses}")
         losses["loss"].backward()
