@@ -15,7 +15,8 @@ from simbench.dataset.storage import read_view, view_labels
 from simbench.learning.data import GraspViewDataset, collate
 from simbench.learning.ga_grasp_net import GAGraspConfig
 from simbench.learning.grasp_head import fibonacci_views, viewpoint_to_matrix
-from simbench.learning.targets import SeedTargeter, bin_labels, build_example
+from simbench.learning.losses import ga_grasp_loss
+from simbench.learning.targets import SeedTargeter, bin_labels, build_example, spread_to_views
 
 # Coarse labels keep generation at ~2 s on one core (docs/dataset.md: defaults cost minutes).
 GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",
@@ -58,6 +59,48 @@ def test_bin_labels_recovers_view_angle_depth() -> None:
     assert float(st["grasp_score"][0, 0].max()) == pytest.approx(0.9)
     assert float(st["grasp_width"][0, 0][st["grasp_score"][0, 0] > 0].min()) == pytest.approx(0.05)
     assert float(st["grasp_score"][0, 1].abs().sum() + st["view_landscape"][0, 1].abs().sum()) == 0.0
+
+
+def test_spread_labels_reach_neighbouring_views_with_their_own_angle() -> None:
+    V, A = 300, 12
+    views = fibonacci_views(V, dtype=torch.float64)
+    v, a = 120, 4
+    R = viewpoint_to_matrix(-views[v], torch.tensor(a * math.pi / A, dtype=torch.float64))
+    row = [0.9, 0.05, 0.02, 0.02, *R.reshape(-1).tolist(), 0.1, 0.0, 0.5, 0]
+    lb = bin_labels(np.array([row]), V, A, 4)
+    li, vi, ai = spread_to_views(lb, fibonacci_views(V), A, 0.0)
+    assert vi.tolist() == [v] and ai.tolist() == [a]
+    li, vi, ai = spread_to_views(lb, fibonacci_views(V), A, 20.0)
+    ang = torch.rad2deg(torch.arccos((views[vi] @ views[v]).clamp(-1, 1)))
+    assert 3 <= len(vi) <= 20 and float(ang.max()) <= 20.0 + 1e-4  # 300 views: ~12° apart
+    assert int(ai[vi == v][0]) == a
+    # At a neighbouring view the re-measured angle is the closing axis' angle in that view's frame.
+    for u, k in zip(vi.tolist(), ai.tolist()):
+        R0 = viewpoint_to_matrix(-views[u], torch.tensor(k * math.pi / A, dtype=torch.float64))
+        assert abs(float(R0[:, 1] @ R[:, 1])) >= math.cos(math.radians(20.0 + 180.0 / A / 2 + 1))
+    # The targeter counts the label at all of those views.
+    st = SeedTargeter([lb], V, A, 4, 0.02, 20.0)(torch.tensor([[[0.1, 0.0, 0.5]]]))
+    assert int((st["view_landscape"][0, 0] > 0).sum()) == len(vi)
+
+
+def test_soft_angle_targets_are_the_score_weighted_cells() -> None:
+    A, D = 4, 2
+    q = torch.zeros(1, 1, A, D)
+    q[0, 0, 1, 0] = q[0, 0, 3, 1] = 1.0  # two equally good angles
+    base = {"grasp_preds": torch.zeros(1, 1, A, D, 2)}
+
+    def L_a(s: torch.Tensor, soft: bool) -> float:
+        out = {"grasp_preds": torch.stack([s, torch.zeros_like(s)], -1)}
+        return float(ga_grasp_loss({**base, **out}, {"grasp_score": q}, soft=soft)["L_a"])
+
+    both = torch.full((1, 1, A, D), -20.0)
+    both[0, 0, 1, :] = both[0, 0, 3, :] = 0.0
+    first = torch.full((1, 1, A, D), -20.0)
+    first[0, 0, 1, :] = 0.0
+    # Soft: predicting both tied angles reaches the floor ln 2; one-hot wants index 1 only.
+    assert L_a(both, True) == pytest.approx(math.log(2), abs=1e-6)
+    assert L_a(first, True) > L_a(both, True) + 5
+    assert L_a(first, False) < L_a(both, False)
 
 
 def test_targets_from_generated_view(dataset: Path) -> None:
@@ -145,3 +188,25 @@ def test_train_cli_bad_input(dataset: Path, tmp_path: Path, capsys: pytest.Captu
     assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "1",
                  "--modalities", "depth,normal"]) == 0
     assert "normal,depth" in (out / "model_card.md").read_text()
+
+
+def test_train_init_starts_from_given_weights_and_resume_keeps_target_settings(
+        dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(a), "--steps", "2"]) == 0
+    # A fresh run from a's weights with a negligible learning rate keeps them.
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "1", "--lr", "1e-12",
+                 "--init", str(a / "model.pt")]) == 0
+    wa = torch.load(a / "model.pt", weights_only=False)["model"]
+    wb = torch.load(b / "model.pt", weights_only=False)["model"]
+    convs = [k for k in wa if k.endswith("weight") and wa[k].dim() > 1]
+    assert convs and all(torch.allclose(wa[k], wb[k], atol=1e-8) for k in convs)
+    assert [int(r["step"]) for r in _log_steps(b / "train_log.csv")] == [1]
+    # Resuming with other target settings is refused, in one line.
+    capsys.readouterr()
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
+                 "--view-spread-deg", "0"]) == 2
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
+                 "--init", str(tmp_path / "nope.pt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "view_spread_deg" in err[0] and "no such file" in err[1]

@@ -52,6 +52,7 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
         width_multiplier=args.width_multiplier,
         num_points=args.points,
         num_seeds=args.seeds,
+        grouping=args.grouping,
     )
     log = None if args.quiet else (lambda s: print(s, flush=True))
     try:
@@ -102,13 +103,16 @@ def add_learning_commands(sub: Any) -> None:
                    help="auto = CUDA if available else CPU (default auto)")
     g.add_argument("--checkpoint-every", type=_positive_int, default=100,
                    help="write checkpoint.pt every N steps (default 100; always at the end)")
-    g.add_argument("--view-spread-deg", type=float, default=20.0,
+    g.add_argument("--view-spread-deg", type=float, default=15.0,
                    help="a label counts for every network view within this angle of its approach "
-                        "(our labels use 24 views, the network 300; 0 = nearest view only; default 20)")
+                        "(our labels use 24 views, the network 300; 0 = nearest view only; default 15)")
     g.add_argument("--hard-targets", action="store_true",
                    help="one-hot angle/depth CE targets (the argmax cell) instead of the score-weighted ones")
     g.add_argument("--init", default=None, metavar="MODEL_PT",
-                   help="start a fresh run from these weights (same network options), e.g. policies/ga_grasp/model.pt")
+                   help="start a fresh run from these weights: tensors of matching name and shape are copied, "
+                        "the rest start fresh (e.g. policies/ga_grasp/model.pt)")
+    g.add_argument("--grouping", default="cylinder", choices=["cylinder", "none"],
+                   help="grasp head seed grouping: GSNet's cylinder crop (default) or none (the 5250-step weights)")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")
     g.set_defaults(func=cmd_train_ga_grasp)
     for module in _TRAIN_COMMAND_MODULES:

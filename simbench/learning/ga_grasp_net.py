@@ -102,6 +102,8 @@ class GAGraspConfig:
         min_keep: pruning safeguard (see module docstring).
         max_width: largest decoded gripper width (Robotiq 2F-85: 0.085 m).
         grasp_height: finger height written to the 17-column rows (GraspNet 0.02).
+        grouping: the grasp head's seed grouping, ``"cylinder"`` (GSNet CloudCrop) or
+            ``"none"`` (the weights up to 5250 steps; :mod:`~simbench.learning.grasp_head`).
     """
 
     width_multiplier: float = 1.0
@@ -118,6 +120,7 @@ class GAGraspConfig:
     min_keep: int = 16
     max_width: float = 0.085
     grasp_height: float = 0.02
+    grouping: str = "cylinder"
 
     def ch(self, c: int) -> int:
         """Channel count after the width multiplier: ``max(8, round(w·c))``."""
@@ -268,7 +271,8 @@ class GAGraspNet(nn.Module):
         self.prune_heads = nn.ModuleList(SparseLinear(d[i], 1) for i in (1, 2, 3))
         self.feat_dim = d[3]
         self.head = GraspHead(
-            self.feat_dim + 3, cfg.num_views, cfg.num_angles, cfg.num_depths
+            self.feat_dim + 3, cfg.num_views, cfg.num_angles, cfg.num_depths,
+            grouping=cfg.grouping,
         )
 
     # ------------------------------------------------------------------ pruning

@@ -12,11 +12,18 @@ What is implemented (simplifications documented):
   to the GT view graspness with smooth-L1, seed §3.5).
 * **View selection**: training uses the ground-truth view ``v*`` when given;
   inference ``v̂ = argmax_v ℓ_v`` (GSNet).
-* **Grasp prediction**: instead of GSNet's cylinder grouping + EconomicGrasp's
-  focal representation module, an MLP on ``[f + r] ⊕ E(u_v̂)`` where
-  ``E`` is a linear embedding of the chosen view direction ``u_v̂`` (3 → C).
-  This keeps the head cheap on the CPU; the cylinder-grouped variant is a
-  drop-in replacement of :meth:`GraspHead.grasp_features`.  Output (B, M, A, D, 2):
+* **Grasp prediction**: an MLP on ``[f + r] ⊕ E(u_v̂) ⊕ g`` where ``E`` is a
+  linear embedding of the chosen view direction ``u_v̂`` (3 → C) and ``g`` the
+  **cylinder-grouped** feature (``grouping="cylinder"``, GSNet's CloudCrop, its
+  sizes): the ``nsample`` = 16 nearest seeds, their offsets expressed in the chosen
+  view's gripper frame ``R(−u, 0)ᵀ(p_j − p_i)`` (approach, closing, height) and kept
+  when inside the cylinder of radius 5 cm along the approach from −2 to +4 cm
+  (others replaced by the seed itself, as GSNet's ball query pads), a shared MLP on
+  ``offset/radius ⊕ f_j`` and a max over the group.  Grouping among the M seeds, not
+  all points, is what GSNet does too.  Without it (``grouping="none"``, the weights
+  up to 5250 steps) the head must read the in-plane angle from one seed's feature; the
+  grouped offsets show the local shape in the frame the angle is measured in.
+  EconomicGrasp's focal representation module is not implemented.  Output (B, M, A, D, 2):
   channel 0 a score logit ``s`` (score = σ(s) ∈ [0, 1]), channel 1 the width in
   decimetres (GSNet convention: target ``10·w``).
 
@@ -41,6 +48,7 @@ import torch
 from torch import nn
 
 __all__ = [
+    "CylinderGroup",
     "GraspHead",
     "decode_grasps",
     "fibonacci_views",
@@ -105,10 +113,38 @@ def _mlp(cin: int, hidden: int, cout: int) -> nn.Sequential:
     )
 
 
+class CylinderGroup(nn.Module):
+    """GSNet CloudCrop among the seeds, in each seed's chosen gripper frame (module docstring).
+
+    ``forward(xyz (B, M, 3), feats (B, M, C), R (B, M, 3, 3))`` → (B, M, C_out).
+    """
+
+    def __init__(self, cin: int, cout: int, nsample: int = 16, radius: float = 0.05,
+                 hmin: float = -0.02, hmax: float = 0.04) -> None:
+        super().__init__()
+        self.nsample, self.radius, self.hmin, self.hmax = nsample, radius, hmin, hmax
+        self.mlp = nn.Sequential(nn.Linear(3 + cin, cout), nn.ReLU(inplace=True),
+                                 nn.Linear(cout, cout), nn.ReLU(inplace=True))
+
+    def forward(self, xyz: torch.Tensor, feats: torch.Tensor, R: torch.Tensor) -> torch.Tensor:
+        B, M, C = feats.shape
+        k = min(self.nsample, M)
+        idx = torch.cdist(xyz, xyz).topk(k, dim=-1, largest=False).indices  # (B, M, k), self first
+        bi = torch.arange(B, device=xyz.device)[:, None, None]
+        rel = xyz[bi, idx] - xyz.unsqueeze(2)  # (B, M, k, 3) world offsets
+        loc = torch.einsum("bmij,bmki->bmkj", R, rel)  # Rᵀ·rel: (approach, closing, height)
+        inside = ((loc[..., 1:] ** 2).sum(-1) <= self.radius**2) & (loc[..., 0] >= self.hmin) & (
+            loc[..., 0] <= self.hmax)
+        loc = torch.where(inside.unsqueeze(-1), loc, torch.zeros_like(loc))
+        nf = torch.where(inside.unsqueeze(-1), feats[bi, idx], feats.unsqueeze(2).expand(B, M, k, C))
+        return self.mlp(torch.cat([loc / self.radius, nf], dim=-1)).amax(dim=2)
+
+
 class GraspHead(nn.Module):
     """View landscape + per-(angle, depth) score/width head (seed §3.4).
 
-    ``forward(seed_feats (B, M, C_in), view_idx=None)`` returns ``view_logits``
+    ``forward(seed_feats (B, M, C_in), view_idx=None)`` (``seed_feats[..., :3]`` = the
+    seeds' xyz, as :class:`~simbench.learning.ga_grasp_net.GAGraspNet` builds them) returns ``view_logits``
     (B, M, V), ``view_idx`` (B, M) (the GT one when given, else the argmax),
     ``view_dirs`` (B, M, 3) the chosen view points and ``grasp_preds``
     (B, M, A, D, 2).
@@ -121,8 +157,11 @@ class GraspHead(nn.Module):
         num_angles: int,
         num_depths: int,
         hidden: int | None = None,
+        grouping: str = "cylinder",
     ) -> None:
         super().__init__()
+        if grouping not in ("cylinder", "none"):
+            raise ValueError(f"grouping must be 'cylinder' or 'none', got {grouping!r}")
         c = hidden or max(32, in_channels - 3)
         self.num_views, self.num_angles, self.num_depths = (
             num_views,
@@ -133,8 +172,9 @@ class GraspHead(nn.Module):
         # residual C ⊕ V landscape logits (GSNet ApproachNet)
         self.approach = _mlp(c, c, c + num_views)
         self.view_embed = nn.Linear(3, c)
+        self.group = CylinderGroup(c, c) if grouping == "cylinder" else None
         self.grasp = nn.Sequential(
-            nn.Linear(2 * c, c),
+            nn.Linear((3 if self.group is not None else 2) * c, c),
             nn.ReLU(inplace=True),
             nn.Linear(c, c),
             nn.ReLU(inplace=True),
@@ -143,9 +183,13 @@ class GraspHead(nn.Module):
         self.register_buffer("views", fibonacci_views(num_views), persistent=False)
         self.hidden = c
 
-    def grasp_features(self, f: torch.Tensor, view_dirs: torch.Tensor) -> torch.Tensor:
-        """Per-seed grasp feature ``[f ⊕ E(u_v)]`` (replaces cylinder grouping; see module doc)."""
-        return torch.cat([f, self.view_embed(view_dirs)], dim=-1)
+    def grasp_features(self, f: torch.Tensor, view_dirs: torch.Tensor, xyz: torch.Tensor) -> torch.Tensor:
+        """Per-seed grasp feature ``[f ⊕ E(u_v) ⊕ g]`` (``g``: cylinder grouping; module doc)."""
+        parts = [f, self.view_embed(view_dirs)]
+        if self.group is not None:
+            R = viewpoint_to_matrix(-view_dirs, torch.zeros_like(view_dirs[..., 0]))
+            parts.append(self.group(xyz, f, R))
+        return torch.cat(parts, dim=-1)
 
     def forward(
         self, seed_feats: torch.Tensor, view_idx: torch.Tensor | None = None
@@ -158,7 +202,7 @@ class GraspHead(nn.Module):
         if view_idx is None:
             view_idx = view_logits.detach().argmax(dim=-1)
         view_dirs = self.views[view_idx]  # (B, M, 3)
-        g = self.grasp(self.grasp_features(f, view_dirs))
+        g = self.grasp(self.grasp_features(f, view_dirs, seed_feats[..., :3]))
         preds = g.view(B, M, self.num_angles, self.num_depths, 2)
         return {
             "view_logits": view_logits,

@@ -40,6 +40,15 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
     - each label is binned: **view** ``v`` = the Fibonacci view (the network's
       V views, in the camera frame as in GSNet) nearest to ``−a`` (the view point
       sits opposite the approach axis ``a = R[:, 0]``, grasp_head convention);
+    - † **view spreading** (``view_spread_deg``, ``simbench train`` default 15° since the
+      5250-step weights; 0 = GSNet's nearest view only): GraspNet labels each point at
+      the network's own 300 views, ours at 24 approach views per point (docs/dataset.md),
+      so nearest-view binning leaves ≥ 276 of the 300 views of every point unlabelled
+      and the predicted view of most seeds holds no label at all (measured on the
+      5250-step weights: 9 % of positive seeds).  A label is therefore also counted at
+      every view within ``view_spread_deg`` of its approach, its angle re-measured in
+      that view's frame (:func:`spread_to_views`) — the same grasp turned onto a nearby
+      approach, which a 24-view sampling (≈ 41° apart) says nothing against;
       **angle** ``θ`` from ``R = R(a, 0)·R_x(θ)`` (so ``R(a,0)ᵀR = R_x(θ)``),
       taken mod π (a parallel gripper is symmetric under θ → θ + π) and binned to
       the nearest of ``θ_k = k·π/A`` (cyclic); **depth** to the nearest of

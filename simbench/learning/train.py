@@ -53,6 +53,7 @@ __all__ = [
     "TrainResult",
     "batch_indices",
     "config_from_dict",
+    "init_from",
     "cosine_lr",
     "resolve_device",
     "train",
@@ -103,9 +104,36 @@ def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
 
 
 
+def init_from(model: GAGraspNet, path: str | Path) -> tuple[int, int]:
+    """Copy the tensors of ``path``'s ``model.pt`` whose names and shapes match into ``model``.
+
+    The others keep their fresh initialisation, so a backbone trained with one head can start
+    a network with another (e.g. ``grouping="none"`` → ``"cylinder"``).  A weight matrix
+    that gained input columns (same outputs, more inputs: the grasp MLP's first layer when
+    the grouped feature is appended) gets the old columns and zeros for the new ones, so the
+    new network starts as the old one's function.  Returns ``(copied, fresh)``; raises
+    ValueError when nothing matches (another network).
+    """
+    blob = torch.load(path, map_location="cpu", weights_only=False)
+    src = blob.get("model", blob)
+    own = model.state_dict()
+    match = {k: v.to(own[k].dtype) for k, v in src.items() if k in own and own[k].shape == v.shape}
+    for k, v in src.items():
+        o = own.get(k)
+        if o is not None and o.dim() == v.dim() == 2 and o.shape[0] == v.shape[0] and o.shape[1] > v.shape[1]:
+            w = torch.zeros_like(o)
+            w[:, : v.shape[1]] = v.to(o.dtype)
+            match[k] = w
+    if not match:
+        raise ValueError(f"--init {path}: no tensor matches this network")
+    model.load_state_dict({**own, **match})
+    return len(match), len(own) - len(match)
+
+
 def config_from_dict(d: dict[str, Any]) -> GAGraspConfig:
     """``GAGraspConfig`` from ``dataclasses.asdict`` output (e.g. ``model.pt["config"]``)."""
     d = dict(d)
+    d.setdefault("grouping", "none")  # written before the head had cylinder grouping
     for k in ("encoder_channels", "decoder_channels"):
         if k in d:
             d[k] = tuple(d[k])
@@ -168,7 +196,7 @@ def train(
     checkpoint_every: int = 100,
     seed_radius: float = 0.02,
     graspable_radius: float = 0.01,
-    view_spread_deg: float = 20.0,
+    view_spread_deg: float = 15.0,
     soft_targets: bool = True,
     init_weights: str | Path | None = None,
     log: Callable[[str], None] | None = None,
@@ -178,10 +206,11 @@ def train(
     ``view_spread_deg`` / ``soft_targets``: :class:`SeedTargeter`'s view spreading and
     the soft angle/depth CE of :func:`ga_grasp_loss` (0 / False = the targets of the
     first 5250-step weights).  ``init_weights``: a ``model.pt`` whose weights a *fresh*
-    run starts from (fine-tuning; new optimiser, step 1); ignored when resuming.
+    run starts from (:func:`init_from`: matching tensors copied; new optimiser, step 1);
+    ignored when resuming.
 
     Raises ValueError on a bad dataset, a checkpoint whose config or target settings
-    differ, init weights of another config, or a checkpoint already past ``steps``.
+    differ, init weights sharing no tensor, or a checkpoint already past ``steps``.
     """
     t_call = time.perf_counter()
     data_dir, out = Path(data_dir), Path(out_dir)
@@ -218,12 +247,9 @@ def train(
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
     elif init_weights is not None:
-        init = torch.load(init_weights, map_location=dev, weights_only=False)
-        if init.get("config") != dataclasses.asdict(cfg):
-            raise ValueError(f"--init {init_weights} has another network config than this run")
-        model.load_state_dict(init["model"])
+        copied, fresh = init_from(model, init_weights)
         if log:
-            log(f"starting from the weights in {init_weights}")
+            log(f"starting from {init_weights}: {copied} tensors copied, {fresh} new (fresh init)")
     rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
     settings = {
         "batch_size": batch_size,
