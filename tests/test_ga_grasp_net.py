@@ -13,6 +13,7 @@ from simbench.learning.ga_grasp_net import (
     farthest_point_sampling,
 )
 from simbench.learning.grasp_head import (
+    CylinderGroup,
     decode_grasps,
     fibonacci_views,
     viewpoint_to_matrix,
@@ -129,6 +130,29 @@ def test_rotation_helpers() -> None:
     assert torch.allclose(
         R[:, :, 0].float(), a / a.norm(dim=1, keepdim=True), atol=1e-6
     )
+
+
+def test_cylinder_group_sees_only_its_gripper_cylinder() -> None:
+    torch.manual_seed(0)
+    grp = CylinderGroup(4, 8, nsample=4)
+    R = torch.eye(3).expand(1, 3, 3, 3)  # gripper frame = world: approach +x
+    f = torch.randn(1, 3, 4)
+
+    def first(xyz: list[list[float]]) -> torch.Tensor:
+        return grp(torch.tensor([xyz]), f, R)[0, 0]
+
+    alone = first([[0, 0, 0], [0.5, 0, 0], [0, 0.5, 0]])  # both far outside
+    behind = first([[0, 0, 0], [-0.03, 0.0, 0.0], [0, 0.5, 0]])  # 3 cm against the approach
+    beside = first([[0, 0, 0], [0.0, 0.06, 0.0], [0, 0.5, 0]])  # 6 cm off axis > 5 cm radius
+    inside = first([[0, 0, 0], [0.02, 0.03, 0.0], [0, 0.5, 0]])
+    assert torch.equal(alone, behind) and torch.equal(alone, beside)
+    assert not torch.allclose(alone, inside)
+    # The offsets are read in the gripper frame: turning the frame about the approach axis
+    # by 90° maps a neighbour along +closing to one along +height.
+    Rx = torch.tensor([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]).expand(1, 3, 3, 3)
+    a = grp(torch.tensor([[[0, 0, 0], [0.01, 0.02, 0.0], [0, 0.5, 0]]]), f, R)[0, 0]
+    b = grp(torch.tensor([[[0, 0, 0], [0.01, 0.0, 0.02], [0, 0.5, 0]]]), f, Rx)[0, 0]
+    assert torch.allclose(a, b, atol=1e-6)
 
 
 def test_loss_backward_and_overfit() -> None:
