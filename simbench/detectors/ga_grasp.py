@@ -8,8 +8,8 @@ Per frame (seed 000 §3, inference):
 2. the network (:class:`simbench.learning.ga_grasp_net.GAGraspNet`) prunes to predicted
    graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
    scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
-   the ``per_seed`` best cells of each seed into GraspNet rows (camera frame);
-3. the ``candidates`` (1024) best-scored grasps go on; the observed cloud for steps 4–5 is
+   the ``per_seed`` (4) best cells of each seed into GraspNet rows (camera frame);
+3. the ``candidates`` (2048) best-scored grasps go on; the observed cloud for steps 4–5 is
    the valid depth pixels thinned to ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the
    network's ~10 k voxels instead);
 4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
@@ -69,10 +69,10 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple
 class GAGraspDetector(Detector):
     """GA-Grasp (seed 000): RGB + depth + normal sparse U-Net, trained on simbench data."""
 
-    def __init__(self, weights: str | Path | None = None, per_seed: int = 2, top_k: int = 100,
+    def __init__(self, weights: str | Path | None = None, per_seed: int = 4, top_k: int = 100,
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
                  seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
-                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 1024) -> None:
+                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
