@@ -145,6 +145,41 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
     return offs, ph, counts
 
 
+def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
+                   ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
+    """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
+
+    Near-cubic pieces about as big as the box's thinnest side: their bounding spheres stay
+    close to the box, so nearby surfaces (the target 1 cm beside a finger) fall outside them
+    and cost nothing.  ``centres`` ``(N, 3)`` in the grasp frame; ``hmax`` the largest half
+    extents over the N boxes (one layout serves all grasps).
+    """
+    offs, ph, grid = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+    npc = offs.shape[0]
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    local = centres[:, None, :] + offs[None]  # (N, P, 3) piece centres
+    world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
+    return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
+
+
+def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
+            busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
+            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.bool_]]:
+    """Points listed by the pieces ``busy``: their piece, grasp-frame position, inside-the-box flag.
+
+    A point near several pieces is listed once per piece (callers that count dedupe).
+    """
+    lists = tree.query_ball_point(world[busy], radius, return_sorted=False)
+    sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=busy.size)
+    pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=int(sizes.sum()))
+    piece = np.repeat(busy, sizes)
+    grasp = piece // npc
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])  # grasp frame
+    inside = np.all(np.abs(rel - centres[grasp]) <= half[grasp], axis=1)
+    return piece, rel, inside
+
+
 def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
                      half: FloatArray, *, count: bool,
                      max_piece: float = 0.06) -> NDArray[np.int64]:
@@ -159,17 +194,10 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
     out = np.zeros(n, dtype=np.int64)
     if n == 0 or len(points) == 0:
         return out
-    R, t = poses[:, :3, :3], poses[:, :3, 3]
     for b in range(nb):
         hmax = half[:, b].max(axis=0)
-        # Near-cubic pieces about as big as the box's thinnest side: their bounding spheres
-        # stay close to the box, so nearby surfaces (the target 1 cm beside a finger) fall
-        # outside them and cost nothing.
-        offs, ph, grid = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
-        npc = offs.shape[0]
-        local = centres[:, b, None, :] + offs[None]             # (N, P, 3) piece centres
-        world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
-        radius = float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
+        world, ph, grid, radius = _piece_spheres(poses, centres[:, b], hmax, max_piece)
+        npc = int(np.prod(grid))
         dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
         if not count:
             if np.allclose(half[:, b], hmax):
@@ -180,14 +208,9 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
             busy = np.flatnonzero(np.isfinite(dist))
         if busy.size == 0:
             continue
-        lists = tree.query_ball_point(world[busy], radius, return_sorted=False)
-        sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=busy.size)
-        pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp,
-                           count=int(sizes.sum()))
-        piece = np.repeat(busy, sizes)
+        piece, rel, inside = _listed(tree, points, poses, world, busy, radius, npc,
+                                     centres[:, b], half[:, b])
         grasp = piece // npc
-        rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])   # grasp frame
-        inside = np.all(np.abs(rel - centres[grasp, b]) <= half[grasp, b], axis=1)
         if count:
             cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
             cell = np.clip(cell, 0, grid - 1)
@@ -268,18 +291,23 @@ def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, dept
     g = geometry
     c, h = closing_region(np.full(n, g.max_opening), d, g)
     c, h = c[:, 0], h[:, 0]
-    R, t = T[:, :3, :3], T[:, :3, 3]
     tr = tree if tree is not None else cKDTree(P)
-    lists = tr.query_ball_point(np.einsum("nij,nj->ni", R, c) + t, float(np.linalg.norm(h[0])) * (1 + 1e-9),
-                                return_sorted=False)
-    sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=n)
-    pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=int(sizes.sum()))
-    grasp = np.repeat(np.arange(n), sizes)
-    rel = np.einsum("nji,nj->ni", R[grasp], P[pidx] - t[grasp])  # grasp frame
-    inside = np.all(np.abs(rel - c[grasp]) <= h[grasp], axis=1)
-    half_w = np.zeros(n)
-    np.maximum.at(half_w, grasp[inside], np.abs(rel[inside, 1]))
-    has = np.bincount(grasp[inside], minlength=n) > 0
+    # The region is listed by pieces (as in the collision check), not one bounding ball: the
+    # 85 mm × pad box fills a seventh of its ball, and the listing dominated detect() times.
+    world, _, grid, radius = _piece_spheres(T, c, h.max(axis=0), 0.06)
+    npc = int(np.prod(grid))
+    dist, _ = tr.query(world, k=1, distance_upper_bound=radius)
+    busy = np.flatnonzero(np.isfinite(dist))
+    piece, rel, inside = _listed(tr, P, T, world, busy, radius, npc, c, h)
+    # Per-grasp max of |y| over its inside points (a point listed twice changes no maximum);
+    # −1 marks points outside the region, ``piece`` is sorted so one segmented reduction does it.
+    grasp = piece // npc
+    val = np.where(inside, np.abs(rel[:, 1]), -1.0)
+    half_w = np.full(n, -1.0)
+    if len(grasp):
+        starts = np.flatnonzero(np.r_[True, grasp[1:] != grasp[:-1]])
+        half_w[grasp[starts]] = np.maximum.reduceat(val, starts)
+    has = half_w >= 0
     out[has] = np.minimum(2.0 * half_w[has] + margin, g.max_opening)
     return out
 
