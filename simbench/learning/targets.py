@@ -40,6 +40,10 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
     - each label is binned: **view** ``v`` = the Fibonacci view (the network's
       V views, in the camera frame as in GSNet) nearest to ``−a`` (the view point
       sits opposite the approach axis ``a = R[:, 0]``, grasp_head convention);
+      **angle** ``θ`` from ``R = R(a, 0)·R_x(θ)`` (so ``R(a,0)ᵀR = R_x(θ)``),
+      taken mod π (a parallel gripper is symmetric under θ → θ + π) and binned to
+      the nearest of ``θ_k = k·π/A`` (cyclic); **depth** to the nearest of
+      ``d_k = 0.01·(k + 1)`` m (GraspNet, clamped to the grid);
     - † **view spreading** (``view_spread_deg``, ``simbench train`` default 15° since the
       5250-step weights; 0 = GSNet's nearest view only): GraspNet labels each point at
       the network's own 300 views, ours at 24 approach views per point (docs/dataset.md),
@@ -49,10 +53,6 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
       every view within ``view_spread_deg`` of its approach, its angle re-measured in
       that view's frame (:func:`spread_to_views`) — the same grasp turned onto a nearby
       approach, which a 24-view sampling (≈ 41° apart) says nothing against;
-      **angle** ``θ`` from ``R = R(a, 0)·R_x(θ)`` (so ``R(a,0)ᵀR = R_x(θ)``),
-      taken mod π (a parallel gripper is symmetric under θ → θ + π) and binned to
-      the nearest of ``θ_k = k·π/A`` (cyclic); **depth** to the nearest of
-      ``d_k = 0.01·(k + 1)`` m (GraspNet, clamped to the grid);
     - ``view_landscape`` (M, V): for each view the number of distinct (angle,
       depth) cells holding a positive label, divided by the seed's maximum over
       views (GSNet normalises view graspness per point to [0, 1]); 0 everywhere
