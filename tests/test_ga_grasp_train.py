@@ -208,5 +208,11 @@ def test_train_init_starts_from_given_weights_and_resume_keeps_target_settings(
                  "--view-spread-deg", "0"]) == 2
     assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
                  "--init", str(tmp_path / "nope.pt")]) == 2
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "c"), "--steps", "1",
+                 "--init", str(junk)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and "view_spread_deg" in err[0] and "no such file" in err[1]
+    assert len(err) == 3 and "view_spread_deg" in err[0] and "no such file" in err[1]
+    assert "not a model file" in err[2]
+    assert str(a / "model.pt") in (b / "model_card.md").read_text()

@@ -114,8 +114,13 @@ def init_from(model: GAGraspNet, path: str | Path) -> tuple[int, int]:
     new network starts as the old one's function.  Returns ``(copied, fresh)``; raises
     ValueError when nothing matches (another network).
     """
-    blob = torch.load(path, map_location="cpu", weights_only=False)
-    src = blob.get("model", blob)
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # a truncated or foreign file: one line, not a traceback
+        raise ValueError(f"--init {path}: not a model file ({exc.__class__.__name__})") from exc
+    src = blob.get("model", blob) if isinstance(blob, dict) else None
+    if not isinstance(src, dict):
+        raise ValueError(f"--init {path}: not a model file (no weights inside)")
     own = model.state_dict()
     match = {k: v.to(own[k].dtype) for k, v in src.items() if k in own and own[k].shape == v.shape}
     for k, v in src.items():
@@ -165,6 +170,8 @@ measured by this run; nothing was evaluated that is not listed.
 | optimiser | Adam, lr {settings['lr']} with cosine decay over the last run's steps |
 | seed | {settings['seed']} |
 | modalities | {','.join(settings['modalities'])} (others zeroed; seed Table 3 ablation) |
+| targets | view spreading {settings['view_spread_deg']}°, {'soft' if settings['soft_targets'] else 'one-hot'} angle/depth CE |
+| started from | {settings['init_weights'] or 'a fresh initialisation'} |
 | device | {settings['device']} ({platform.processor() or platform.machine()}) |
 | parameters | {n_params:,} |
 | training wall time | {wall_total:.1f} s (sum over all runs/resumes) |
