@@ -145,6 +145,10 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
     return offs, ph, counts
 
 
+# Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
+MAX_PIECE = 0.06
+
+
 def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
                    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
     """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
@@ -182,7 +186,7 @@ def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatAr
 
 def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
                      half: FloatArray, *, count: bool,
-                     max_piece: float = 0.06) -> NDArray[np.int64]:
+                     max_piece: float = MAX_PIECE) -> NDArray[np.int64]:
     """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
 
     ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
@@ -294,7 +298,7 @@ def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, dept
     tr = tree if tree is not None else cKDTree(P)
     # The region is listed by pieces (as in the collision check), not one bounding ball: the
     # 85 mm × pad box fills a seventh of its ball, and the listing dominated detect() times.
-    world, _, grid, radius = _piece_spheres(T, c, h.max(axis=0), 0.06)
+    world, _, grid, radius = _piece_spheres(T, c, h.max(axis=0), MAX_PIECE)
     npc = int(np.prod(grid))
     dist, _ = tr.query(world, k=1, distance_upper_bound=radius)
     busy = np.flatnonzero(np.isfinite(dist))

@@ -117,15 +117,15 @@ def ga_grasp_loss(
         if bool(pos.any()):
             sf = s.reshape(B * M, A, D)[pos]
             a_star, d_star = best[pos] // D, best[pos] % D
+            rows = torch.arange(len(sf), device=sf.device)
             if soft:
                 qp = q.reshape(B * M, A, D)[pos]
-                qa = qp.amax(-1)
-                qd = qp[torch.arange(len(qp)), a_star]
-                L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), qa / qa.sum(-1, keepdim=True))
-                L_d = F.cross_entropy(sf[torch.arange(len(sf)), a_star], qd / qd.sum(-1, keepdim=True))
+                qa, qd = qp.amax(-1), qp[rows, a_star]
+                a_target, d_target = qa / qa.sum(-1, keepdim=True), qd / qd.sum(-1, keepdim=True)
             else:
-                L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), a_star)
-                L_d = F.cross_entropy(sf[torch.arange(len(sf)), a_star], d_star)
+                a_target, d_target = a_star, d_star
+            L_a = F.cross_entropy(torch.logsumexp(sf, dim=-1), a_target)
+            L_d = F.cross_entropy(sf[rows, a_star], d_target)
         if "grasp_width" in targets:
             m = q > 0
             if bool(m.any()):

@@ -87,6 +87,7 @@ __all__ = [
     "MODALITIES",
     "LabelBins",
     "SeedTargeter",
+    "angle_bin",
     "backproject",
     "bin_labels",
     "build_example",
@@ -164,6 +165,16 @@ class LabelBins:
         return int(self.centre.shape[0])
 
 
+def angle_bin(R0: torch.Tensor, closing: torch.Tensor, num_angles: int) -> torch.Tensor:
+    """Bin of the in-plane angle of a closing axis ``c`` in the frame ``R₀ = R(a, 0)``.
+
+    ``R = R₀·R_x(θ)`` gives ``R₀ᵀc = (0, cos θ, sin θ)``, so ``θ = atan2(R₀[:, 2]·c, R₀[:, 1]·c)``,
+    taken mod π (parallel-jaw symmetry) and rounded to the nearest ``k·π/A`` (cyclic).
+    """
+    theta = torch.atan2((R0[:, :, 2] * closing).sum(-1), (R0[:, :, 1] * closing).sum(-1)) % math.pi
+    return torch.round(theta / (math.pi / num_angles)).to(torch.int64) % num_angles
+
+
 def bin_labels(
     rows: NDArray[np.floating], num_views: int, num_angles: int, num_depths: int
 ) -> LabelBins:
@@ -182,9 +193,7 @@ def bin_labels(
     views = fibonacci_views(num_views, dtype=torch.float64)
     view = torch.argmax((-a) @ views.T, dim=1)
     R0 = viewpoint_to_matrix(a, torch.zeros(len(a), dtype=torch.float64))
-    Rx = R0.transpose(1, 2) @ R  # = R_x(θ)
-    theta = torch.atan2(Rx[:, 2, 1], Rx[:, 1, 1]) % math.pi
-    angle = torch.round(theta / (math.pi / num_angles)).to(torch.int64) % num_angles
+    angle = angle_bin(R0, R[:, :, 1], num_angles)
     dgrid = grasp_depths(num_depths).to(torch.float64)
     depth = torch.argmin((torch.from_numpy(r[:, 3])[:, None] - dgrid[None]).abs(), dim=1)
     return LabelBins(
@@ -218,10 +227,7 @@ def spread_to_views(lb: LabelBins, views: torch.Tensor, num_angles: int, spread_
     near[torch.arange(L), lb.view] = True
     li, vi = torch.nonzero(near, as_tuple=True)  # row-major: sorted by label
     R0 = viewpoint_to_matrix(-views[vi], torch.zeros(len(vi), dtype=views.dtype, device=views.device))
-    c = lb.closing[li]
-    theta = torch.atan2((R0[:, :, 2] * c).sum(-1), (R0[:, :, 1] * c).sum(-1)) % math.pi
-    angle = torch.round(theta / (math.pi / num_angles)).to(torch.int64) % num_angles
-    return li, vi, angle
+    return li, vi, angle_bin(R0, lb.closing[li], num_angles)
 
 
 class SeedTargeter:
