@@ -17,6 +17,7 @@ from simbench.learning.ga_grasp_net import GAGraspConfig
 from simbench.learning.grasp_head import fibonacci_views, viewpoint_to_matrix
 from simbench.learning.losses import ga_grasp_loss
 from simbench.learning.targets import SeedTargeter, bin_labels, build_example, spread_to_views
+from simbench.learning.train import batch_indices, view_pool
 
 # Coarse labels keep generation at ~2 s on one core (docs/dataset.md: defaults cost minutes).
 GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",
@@ -146,6 +147,16 @@ def _log_steps(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def test_track_repeat_oversamples_a_track_per_epoch() -> None:
+    tracks = ["general", "transparent", "general", "transparent"]
+    assert view_pool(tracks, {}) == [0, 1, 2, 3]
+    pool = view_pool(tracks, {"transparent": 2})
+    assert pool == [0, 1, 1, 2, 3, 3]
+    # One epoch of steps draws every glass view twice and every other view once.
+    drawn = [pool[k] for step in range(1, 4) for k in batch_indices(step, 2, len(pool), seed=7)]
+    assert sorted(drawn) == [0, 1, 1, 2, 3, 3]
+
+
 def test_train_cli_resume(dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "policy"
     assert main([*TRAIN, "--data", str(dataset), "--out", str(out), "--steps", "3"]) == 0
@@ -178,8 +189,11 @@ def test_train_cli_resume(dataset: Path, tmp_path: Path) -> None:
 def test_train_cli_bad_input(dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*TRAIN, "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
     assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"), "--modalities", "rgb,x"]) == 2
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"), "--track-repeat", "glass"]) == 2
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"),
+                 "--track-repeat", "no_such_track=2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and all(e.startswith("simbench: error:") for e in err)
+    assert len(err) == 4 and "no_such_track=2" in err[3] and all(e.startswith("simbench: error:") for e in err)
     with pytest.raises(SystemExit) as exc:
         main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "o"), "--steps", "0"])
     assert exc.value.code == 2
@@ -207,12 +221,14 @@ def test_train_init_starts_from_given_weights_and_resume_keeps_target_settings(
     assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
                  "--view-spread-deg", "0"]) == 2
     assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
+                 "--track-repeat", "general=2"]) == 2
+    assert main([*TRAIN, "--data", str(dataset), "--out", str(b), "--steps", "2",
                  "--init", str(tmp_path / "nope.pt")]) == 2
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint")
     assert main([*TRAIN, "--data", str(dataset), "--out", str(tmp_path / "c"), "--steps", "1",
                  "--init", str(junk)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and "view_spread_deg" in err[0] and "no such file" in err[1]
-    assert "not a model file" in err[2]
+    assert len(err) == 4 and "view_spread_deg" in err[0] and "track_repeat" in err[1]
+    assert "no such file" in err[2] and "not a model file" in err[3]
     assert str(a / "model.pt") in (b / "model_card.md").read_text()

@@ -27,6 +27,16 @@ def _usage(message: str) -> int:
     return 2
 
 
+def _parse_repeat(text: str | None) -> dict[str, int]:
+    """``"transparent=2,general=1"`` -> ``{"transparent": 2, "general": 1}``."""
+    out: dict[str, int] = {}
+    for part in filter(None, (p.strip() for p in (text or "").split(","))):
+        track, eq, n = part.partition("=")
+        if not eq or not n.strip().isdigit() or int(n) < 1:
+            raise ValueError(f"--track-repeat {part!r}: expected TRACK=N with N >= 1")
+        out[track.strip()] = int(n)
+    return out
+
 
 def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
     """Train (or resume) GA-Grasp on a dataset's train split; see simbench/learning/train.py."""
@@ -46,6 +56,7 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
         return _usage("--view-spread-deg must be between 0 and 90")
     try:
         modalities = parse_modalities(args.modalities)
+        repeat = _parse_repeat(args.track_repeat)
     except ValueError as exc:
         return _usage(str(exc))
     cfg = GAGraspConfig(
@@ -70,6 +81,7 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
             view_spread_deg=args.view_spread_deg,
             soft_targets=not args.hard_targets,
             init_weights=args.init,
+            track_repeat=repeat,
             log=log,
         )
     except ValueError as exc:
@@ -111,6 +123,8 @@ def add_learning_commands(sub: Any) -> None:
     g.add_argument("--init", default=None, metavar="MODEL_PT",
                    help="start a fresh run from these weights: tensors of matching name and shape are copied, "
                         "the rest start fresh (e.g. policies/ga_grasp/model.pt)")
+    g.add_argument("--track-repeat", default=None, metavar="TRACK=N,...",
+                   help="list a track's views N times per epoch (oversampling, e.g. transparent=2; default all once)")
     g.add_argument("--grouping", default="cylinder", choices=["cylinder", "none"],
                    help="grasp head seed grouping: GSNet's cylinder crop (default) or none (the 5250-step weights)")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")

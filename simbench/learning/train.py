@@ -34,7 +34,7 @@ import math
 import platform
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ __all__ = [
     "cosine_lr",
     "resolve_device",
     "train",
+    "view_pool",
 ]
 
 LOSS_KEYS = ("loss", "L_gp", "L_v", "L_a", "L_d", "L_s", "L_w")
@@ -100,8 +101,13 @@ def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
     return out
 
 
+def view_pool(tracks: list[str], repeat: Mapping[str, int]) -> list[int]:
+    """Dataset indices an epoch draws from: view ``i`` listed ``repeat[tracks[i]]`` times (else once).
 
-
+    Repeating a track's views oversamples it (``{"transparent": 2}``: each glass view twice
+    per epoch); an empty ``repeat`` is ``range(len(tracks))``, the plain epoch.
+    """
+    return [i for i, t in enumerate(tracks) for _ in range(int(repeat.get(t, 1)))]
 
 
 def init_from(model: GAGraspNet, path: str | Path) -> tuple[int, int]:
@@ -145,6 +151,10 @@ def config_from_dict(d: dict[str, Any]) -> GAGraspConfig:
     return GAGraspConfig(**d)
 
 
+def _repeat_text(repeat: Mapping[str, int] | None) -> str:
+    return "".join(f"; {t} views {r}× per epoch" for t, r in sorted((repeat or {}).items()))
+
+
 def _model_card(
     out_dir: Path,
     data_dir: Path,
@@ -165,7 +175,7 @@ measured by this run; nothing was evaluated that is not listed.
 
 | field | value |
 |---|---|
-| data | `{data_dir}` (split `train`, {n_views} views) |
+| data | `{data_dir}` (split `train`, {n_views} views{_repeat_text(settings.get('track_repeat'))}) |
 | steps | {steps} (batch size {settings['batch_size']}) |
 | optimiser | Adam, lr {settings['lr']} with cosine decay over the last run's steps |
 | seed | {settings['seed']} |
@@ -206,6 +216,7 @@ def train(
     view_spread_deg: float = 15.0,
     soft_targets: bool = True,
     init_weights: str | Path | None = None,
+    track_repeat: Mapping[str, int] | None = None,
     log: Callable[[str], None] | None = None,
 ) -> TrainResult:
     """Train (or resume) GA-Grasp; see the module docstring for the files written.
@@ -214,9 +225,10 @@ def train(
     the soft angle/depth CE of :func:`ga_grasp_loss` (0 / False = the targets of the
     first 5250-step weights).  ``init_weights``: a ``model.pt`` whose weights a *fresh*
     run starts from (:func:`init_from`: matching tensors copied; new optimiser, step 1);
-    ignored when resuming.
+    ignored when resuming.  ``track_repeat``: views of a track listed that many times per
+    epoch (:func:`view_pool`; e.g. ``{"transparent": 2}``), other tracks once.
 
-    Raises ValueError on a bad dataset, a checkpoint whose config or target settings
+    Raises ValueError on a bad dataset, an unknown track in ``track_repeat``, a checkpoint whose config or target settings
     differ, init weights sharing no tensor, or a checkpoint already past ``steps``.
     """
     t_call = time.perf_counter()
@@ -226,6 +238,13 @@ def train(
         raise ValueError("steps, batch size and checkpoint interval must be positive")
     dev = resolve_device(device)
     ds = GraspViewDataset(data_dir, "train", cfg, modalities, seed, graspable_radius)
+    repeat = dict(track_repeat or {})
+    tracks = [t for t, _, _ in ds.views]
+    for t, r in repeat.items():
+        if t not in tracks or int(r) < 1:
+            raise ValueError(f"track repeat {t}={r}: tracks of this dataset are "
+                             f"{', '.join(sorted(set(tracks)))}, repeats at least 1")
+    pool = view_pool(tracks, repeat)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path, log_path = out / "checkpoint.pt", out / "train_log.csv"
 
@@ -245,9 +264,11 @@ def train(
             raise ValueError(f"{ckpt_path} was trained with modalities {ck['settings']['modalities']}")
         if ck["step"] > steps:
             raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
-        for key, now in (("view_spread_deg", view_spread_deg), ("soft_targets", soft_targets)):
-            if ck["settings"].get(key, now) != now:
-                raise ValueError(f"{ckpt_path} was trained with {key} = {ck['settings'][key]}")
+        for key, now, old in (("view_spread_deg", view_spread_deg, view_spread_deg),
+                              ("soft_targets", soft_targets, soft_targets),
+                              ("track_repeat", repeat, {})):
+            if ck["settings"].get(key, old) != now:
+                raise ValueError(f"{ckpt_path} was trained with {key} = {ck['settings'].get(key, old)}")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
@@ -269,6 +290,7 @@ def train(
         "view_spread_deg": view_spread_deg,
         "soft_targets": soft_targets,
         "init_weights": str(init_weights) if init_weights is not None else None,
+        "track_repeat": repeat,
         "data_dir": str(data_dir),
     }
 
@@ -296,7 +318,7 @@ def train(
         cur_lr = cosine_lr(step, steps, lr)
         for g in opt.param_groups:
             g["lr"] = cur_lr
-        idx = batch_indices(step, batch_size, len(ds), seed)
+        idx = [pool[k] for k in batch_indices(step, batch_size, len(pool), seed)]
         items = [
             ds.get(i, zlib.crc32(f"{seed}:{step}:{j}".encode())) for j, i in enumerate(idx)
         ]
