@@ -82,6 +82,8 @@ def test_ground_truth_labels_score_high_and_random_near_zero(tiny: Path) -> None
     rnd = evaluate_dataset("random", tiny, split="all")[0]
     assert gt.views == 2 and gt.ap() >= 90.0
     assert rnd.ap() < 5.0
+    # Per-view APs (what paired comparisons use) average to the track AP.
+    assert len(gt.view_aps()) == 2 and np.isclose(np.mean(gt.view_aps()), gt.ap())
     table = format_table([gt, rnd])
     assert "AP_0.8 %" in table and "labels" in table and "random" in table
 

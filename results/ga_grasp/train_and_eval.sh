@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
-# GA-Grasp: the seed 000 Table 3 modality ablation with one budget, and the shipped model.
+# GA-Grasp: the seed 000 Table 3 modality ablation with one budget.
 #
-# Trains three GA-Grasp networks on the train split of DATA (default data/table4-grasp, made by
-# `simbench dataset generate --suite table4 --track all --scenes 50 --views 16`), identical in
-# everything but the input modalities (RGB+D, D+N, RGB+D+N; the dropped group is zeroed), with
-# the same steps, batch, seed and width multiplier, concurrently with one thread each; then
-# scores each, and antipodal, by GraspNet AP on the test split. The RGB+D+N network is the one
-# shipped in policies/ga_grasp/ (weights stored in float16 by scripts in this folder).
+# Trains three GA-Grasp networks from scratch on the train split of DATA (default
+# data/table4-grasp, made by `simbench dataset generate --suite table4 --track all --scenes 50
+# --views 16`), identical in everything but the input modalities (RGB+D, D+N, RGB+D+N; the
+# dropped group is zeroed), with the same steps, batch, seed, width multiplier and the CLI's
+# default targets and head (view spreading 15°, soft CE, cylinder grouping), concurrently with
+# one thread each (2000 steps: ≈ 45 min on two cores); then scores each, and antipodal, by
+# GraspNet AP on the test split with the detector's default inference. The shipped network
+# (policies/ga_grasp/) is not one of these: it had three stages (its model card).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 data="${DATA:-data/table4-grasp}"
 work="${WORK:-runs/ga_grasp_train}"
-steps="${STEPS:-1200}"
+steps="${STEPS:-2000}"
 mult="${MULT:-0.25}"
 mkdir -p "$work"
 for mods in rgb,depth depth,normal rgb,depth,normal; do

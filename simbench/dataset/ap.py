@@ -152,6 +152,11 @@ class TrackAP:
         j = int(np.flatnonzero(np.isclose(AP_MUS, mu))[0])
         return float(100 * c[:, :, j].mean())
 
+    def view_aps(self) -> list[float]:
+        """AP of each view in evaluation order; their mean is :meth:`ap` (every view weighs the
+        same), so two detectors on the same views can be compared view by view (paired)."""
+        return [float(100 * c.mean()) for c in self.curves]
+
 
 def _scene_geometry(suite: Any, track: str, scene: int, root: Path) -> tuple[SceneGeometry, Any, Any]:
     from simbench.world.scene import scene_assets

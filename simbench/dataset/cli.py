@@ -74,7 +74,8 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
     if args.out:
         rows = [{"detector": r.detector, "track": r.track, "views": r.views, "AP": r.ap(),
                  "AP_0.8": r.ap(0.8), "AP_0.4": r.ap(0.4), "detect_s": r.detect_s,
-                 "detector_errors": r.errors, **r.stats} for r in results]
+                 "detector_errors": r.errors, **r.stats, "view_AP": [round(a, 4) for a in r.view_aps()]}
+                for r in results]
         Path(args.out).write_text(json.dumps(rows, indent=1))
     return 0
 

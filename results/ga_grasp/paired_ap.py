@@ -1,0 +1,36 @@
+"""Paired AP differences between detectors of one `simbench eval-ap --out FILE.json` run.
+
+Every detector of the file saw the same views, so per track the difference of two detectors'
+AP is the mean of their per-view differences (``view_AP``); its 95 % interval comes from a
+bootstrap over views (10,000 resamples, seed 0). The interval covers the choice of test
+views, not training noise (another training seed can move a network's AP further).
+
+    python results/ga_grasp/paired_ap.py FILE.json [REFERENCE]   # default reference: the first detector
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+
+def main(path: str, reference: str | None = None) -> None:
+    rows = json.load(open(path))
+    ref = reference or rows[0]["detector"]
+    rng = np.random.default_rng(0)
+    for track in dict.fromkeys(r["track"] for r in rows):
+        by = {r["detector"]: np.asarray(r["view_AP"]) for r in rows if r["track"] == track}
+        base = by[ref]
+        idx = rng.integers(len(base), size=(10000, len(base)))
+        print(f"{track} ({len(base)} views), AP minus {ref} ({base.mean():.2f}):")
+        for det, v in by.items():
+            if det == ref:
+                continue
+            d = v - base
+            lo, hi = np.percentile(d[idx].mean(axis=1), [2.5, 97.5])
+            print(f"  {det:<60} {v.mean():6.2f}  {d.mean():+6.2f}  [{lo:+.2f}, {hi:+.2f}]")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)
