@@ -9,7 +9,8 @@
   re-stretches the remaining schedule to the new T (recorded in the log's lr);
 * deterministic: ``torch.manual_seed(seed)`` before the model is built; the
   views of step t are a function of ``(seed, t)`` only (epoch-wise permutations
-  of the split, ``numpy.random.default_rng(seed + epoch)``) and so is each
+  of the split — with ``track_repeat``'s repeated views, :func:`view_pool` —,
+  ``numpy.random.default_rng(seed + epoch)``) and so is each
   item's point sampling, so a resumed run sees the same batches as an
   uninterrupted one;
 * ``out_dir/train_log.csv``: one row per step, appended as soon as the step ends:
@@ -228,8 +229,9 @@ def train(
     ignored when resuming.  ``track_repeat``: views of a track listed that many times per
     epoch (:func:`view_pool`; e.g. ``{"transparent": 2}``), other tracks once.
 
-    Raises ValueError on a bad dataset, an unknown track in ``track_repeat``, a checkpoint whose config or target settings
-    differ, init weights sharing no tensor, or a checkpoint already past ``steps``.
+    Raises ValueError on a bad dataset, an unknown track in ``track_repeat``, a checkpoint
+    whose config or target/sampling settings differ, init weights sharing no tensor, or a
+    checkpoint already past ``steps``.
     """
     t_call = time.perf_counter()
     data_dir, out = Path(data_dir), Path(out_dir)
@@ -264,11 +266,12 @@ def train(
             raise ValueError(f"{ckpt_path} was trained with modalities {ck['settings']['modalities']}")
         if ck["step"] > steps:
             raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
-        for key, now, old in (("view_spread_deg", view_spread_deg, view_spread_deg),
-                              ("soft_targets", soft_targets, soft_targets),
-                              ("track_repeat", repeat, {})):
-            if ck["settings"].get(key, old) != now:
-                raise ValueError(f"{ckpt_path} was trained with {key} = {ck['settings'].get(key, old)}")
+        # A checkpoint from before --track-repeat existed drew every view once.
+        for key, now in (("view_spread_deg", view_spread_deg), ("soft_targets", soft_targets),
+                         ("track_repeat", repeat)):
+            was = ck["settings"].get(key, {} if key == "track_repeat" else now)
+            if was != now:
+                raise ValueError(f"{ckpt_path} was trained with {key} = {was}")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
