@@ -1,8 +1,9 @@
-"""Where a detector's AP-taken grasps collide on the transparent track: glass or not.
+"""Where a detector's AP-taken grasps collide on the transparent track, and why.
 
 For each view, the grasps the AP protocol takes (simbench.dataset.ap.select_grasps: NMS,
-≤ 10 per object, top 50) are split by the material of their owner (nearest true object)
-and whether the true scene collides with them; colliding grasps by the first gripper part
+≤ 10 per object, top 50) are split by the material of their owner (nearest true object;
+on table4's transparent track every object is glass) and whether the true scene collides with
+them; colliding grasps by the first gripper part
 that hits (fingers, palm, camera, table) and whether the full 85 mm opening would have
 cleared it (then the width was too narrow); all grasps by how far the grasp centre lies from the
 owner's true surface (a centre off the surface means the grasp sits on misplaced depth).
