@@ -38,7 +38,7 @@ from simbench.dataset.storage import read_view, scene_dir, view_labels, view_pat
 from simbench.detectors.antipodal_sampling import rotation_angle
 from simbench.grasps import GraspSet
 
-__all__ = ["AP_MUS", "TrackAP", "evaluate_dataset", "evaluate_grasps", "format_table",
+__all__ = ["AP_MUS", "TrackAP", "evaluate_dataset", "evaluate_grasps", "format_table", "taken_grasps",
            "precision_curve", "random_grasps"]
 
 FloatArray = NDArray[np.float64]
@@ -73,6 +73,25 @@ def select_grasps(rows_world: FloatArray, owner: NDArray[np.int64], top_k: int =
     return np.asarray(taken, dtype=np.intp)
 
 
+def taken_grasps(geo: SceneGeometry, grasps: GraspSet, world_T_cam: FloatArray, top_k: int = 50,
+                 per_object: int = 10, width_margin: float = 0.0) -> tuple[FloatArray, NDArray[np.int64]]:
+    """The grasps the protocol scores: world-frame rows ``(k, 17)`` and their owners ``(k,)``.
+
+    Widths get ``width_margin`` (clipped to the stroke), each grasp's owner is the nearest
+    true object, and :func:`select_grasps` takes ≤ ``top_k`` (≤ ``per_object`` per owner).
+    """
+    a = np.array(grasps.array, dtype=np.float64)
+    if len(a) == 0:
+        return a.reshape(0, 17), np.zeros(0, dtype=np.int64)
+    a[:, 1] = np.clip(a[:, 1] + width_margin, 0.0, AP_GEOMETRY.max_opening)
+    world = grasps.to_world(world_T_cam)
+    a[:, 4:13] = world[:, :3, :3].reshape(-1, 9)
+    a[:, 13:16] = world[:, :3, 3]
+    owner = geo.nearest_object(a[:, 13:16])
+    take = select_grasps(a, owner, top_k, per_object)
+    return a[take], owner[take]
+
+
 def evaluate_grasps(geo: SceneGeometry, grasps: GraspSet, world_T_cam: FloatArray,
                     top_k: int = 50, per_object: int = 10, mus: FloatArray = AP_MUS,
                     width_margin: float = 0.0) -> tuple[NDArray[np.bool_], dict[str, int]]:
@@ -81,17 +100,9 @@ def evaluate_grasps(geo: SceneGeometry, grasps: GraspSet, world_T_cam: FloatArra
     ``width_margin`` is added to every width before clipping (0 = GraspNet: the width is the
     opening the fingers start from).
     """
-    a = np.array(grasps.array, dtype=np.float64)
-    if len(a) == 0:
+    rows, owner = taken_grasps(geo, grasps, world_T_cam, top_k, per_object, width_margin)
+    if len(rows) == 0:
         return np.zeros((0, len(mus)), dtype=bool), {"taken": 0, "collision": 0, "empty": 0, "no_fc": 0}
-    a[:, 1] = np.clip(a[:, 1] + width_margin, 0.0, AP_GEOMETRY.max_opening)
-    world = grasps.to_world(world_T_cam)
-    rows = a.copy()
-    rows[:, 4:13] = world[:, :3, :3].reshape(-1, 9)
-    rows[:, 13:16] = world[:, :3, 3]
-    owner = geo.nearest_object(rows[:, 13:16])
-    take = select_grasps(rows, owner, top_k, per_object)
-    rows, owner = rows[take], owner[take]
     P = rows_to_poses(rows)
     free = geo.collision_free(P, rows[:, 1], rows[:, 3])
     full = np.zeros(len(rows), dtype=bool)

@@ -1,6 +1,6 @@
 """Where a detector's AP-taken grasps collide on the transparent track, and why.
 
-For each view, the grasps the AP protocol takes (simbench.dataset.ap.select_grasps: NMS,
+For each view, the grasps the AP protocol takes (simbench.dataset.ap.taken_grasps: NMS,
 ≤ 10 per object, top 50) are split by the material of their owner (nearest true object;
 on table4's transparent track every object is glass) and whether the true scene collides with
 them; colliding grasps by the first gripper part
@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from simbench.config import load_suite, stable_seed
-from simbench.dataset.ap import _observation, _scene_geometry, select_grasps
+from simbench.dataset.ap import _observation, _scene_geometry, taken_grasps
 from simbench.dataset.scene_labels import rows_to_poses
 from simbench.dataset.storage import read_view, view_path
 from simbench.detectors.registry import get_detector
-from simbench.gripper_model import _points_in_boxes, box_corners_world, gripper_boxes
+from simbench.gripper_model import _points_in_boxes, collision_free, gripper_boxes
 
 PARTS = ("finger", "finger", "palm", "camera")
 
@@ -33,9 +33,11 @@ def first_part(geo, poses, widths, depths) -> list[str]:
     """Name of the first AP-gripper part that hits the true scene, per (colliding) grasp."""
     from simbench.dataset.protocol import AP_GEOMETRY, TABLE_MARGIN
 
-    c, h = gripper_boxes(widths, depths, AP_GEOMETRY, 0.0)
-    low = box_corners_world(poses, c, h)[..., 2].min(axis=(1, 2)) < geo.table_height + TABLE_MARGIN + 0.003
+    # The table rule alone: collision_free with no scene points.
+    low = ~collision_free(np.zeros((0, 3)), poses, widths, depths, geo.table_height + TABLE_MARGIN,
+                          sweep=0.0, geometry=AP_GEOMETRY)
     names = np.where(low, "table", "none").astype(object)
+    c, h = gripper_boxes(widths, depths, AP_GEOMETRY, 0.0)
     for b in range(c.shape[1]):
         hit = _points_in_boxes(geo.tree, geo.samples, poses, c[:, b:b + 1], h[:, b:b + 1], count=False) > 0
         names[(names == "none") & hit] = PARTS[b]
@@ -57,13 +59,7 @@ def main(spec: str, split: str, n_scenes: int, n_views: int, root: str = "data/t
             gs = det.detect(_observation(view, meta, assets, False))
             if len(gs) == 0:
                 continue
-            world = gs.to_world(view["world_T_cam"])
-            rows = np.array(gs.array, dtype=np.float64)
-            rows[:, 4:13] = world[:, :3, :3].reshape(-1, 9)
-            rows[:, 13:16] = world[:, :3, 3]
-            owner = geo.nearest_object(rows[:, 13:16])
-            take = select_grasps(rows, owner, 50, 10)
-            rows, owner = rows[take], owner[take]
+            rows, owner = taken_grasps(geo, gs, view["world_T_cam"])
             P = rows_to_poses(rows)
             free = geo.collision_free(P, rows[:, 1], rows[:, 3])
             part = np.array(["free"] * len(rows), dtype=object)
