@@ -226,3 +226,18 @@ def test_transform_points_roundtrip():
     assert np.allclose(transform_points(Tinv, transform_points(T, p)), p)
     with pytest.raises(ValueError):
         transform_points(T, p[..., :2])
+
+
+def test_fill_holes_takes_the_nearest_rim_depth_and_stops_at_max_px():
+    from simbench.sensing.depth_holes import fill_holes
+
+    d = np.full((40, 40), 0.8, np.float32)  # table
+    d[10:20, 10:20] = 0.5  # an object in front...
+    d[12:18, 12:18] = 0.0  # ...with a 6-px hole in it
+    d[25:39, 25:39] = 0.0  # a 14-px hole in the table
+    f = fill_holes(d, 3)
+    assert np.all(f[12:18, 12:18] == np.float32(0.5))  # filled from the nearer rim, 3 px deep
+    valid = d > 0
+    assert np.array_equal(f[valid], d[valid])  # measured depth never changes
+    assert np.all(f[25:28, 25:39] == np.float32(0.8)) and np.all(f[28:36, 28:36] == 0)
+    assert np.array_equal(fill_holes(d, 0), d)
