@@ -40,3 +40,20 @@ def test_transparent_frame_runs(detector) -> None:
 def test_missing_weights_is_a_clear_error() -> None:
     with pytest.raises(MissingWeightsError, match="simbench train no_such_model"):
         policy_path("no_such_model")
+
+
+def test_hole_margin_widens_only_grasps_that_enclose_missing_depth() -> None:
+    # Collision check off, so both runs keep the same grasps in the same order (NMS ignores
+    # widths) and only the widths can differ: by hole_margin, or up to the 85 mm stroke.
+    obs = rendered_frame("transparent", 1)
+    base, wide = (get_detector("ga_grasp", fill_holes_px=15, hole_margin=m, collision_check=False)
+                  for m in (0.0, 0.02))
+    base.reset(0)
+    wide.reset(0)
+    a, b = base.detect(obs), wide.detect(obs)
+    np.testing.assert_array_equal(a.translations, b.translations)
+    grown = b.widths - a.widths
+    expected = np.minimum(a.widths + 0.02, 0.085) - a.widths
+    assert np.all(np.isclose(grown, 0.0) | np.isclose(grown, expected))
+    assert np.isclose(grown, 0.02).sum() >= 3  # the glass frame has grasps next to its holes
+    assert np.isclose(grown, 0.0).sum() >= 1  # and grasps that enclose only measured depth

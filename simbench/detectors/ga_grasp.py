@@ -10,13 +10,16 @@ Per frame (seed 000 §3, inference):
    scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
    the ``per_seed`` (4) best cells of each seed into GraspNet rows (camera frame);
 3. the ``candidates`` (2048) best-scored grasps go on; the observed cloud for steps 4–5 is
-   the valid depth pixels thinned to ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the
-   network's ~10 k voxels instead);
+   the depth with its holes filled up to ``fill_holes_px`` (15) pixels deep from their
+   nearest rim (:func:`simbench.sensing.depth_holes.fill_holes`: missing depth — a third of
+   a glass object's pixels — is treated as possible matter, not free space), thinned to
+   ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the network's ~10 k voxels instead);
 4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
-   opening that encloses the points between the pads plus ``width_margin`` (2 cm)
-   (:func:`simbench.gripper_model.enclosing_widths`) — a simbench post-processing step, not
-   seed 000's: the shipped width head has not learned more than the mean width (model card);
-   ``width="net"`` keeps the network's widths;
+   opening that encloses the points between the pads plus ``width_margin`` (2 cm), plus
+   ``hole_margin`` (2 cm) more where filled-in points lie between the pads (the unseen
+   object may be wider than its filled front) (:func:`simbench.gripper_model.enclosing_widths`)
+   — simbench post-processing steps, not seed 000's: the shipped width head has not learned
+   more than the mean width (model card); ``width="net"`` keeps the network's widths;
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.gripper_model.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
@@ -49,6 +52,7 @@ from simbench.learning.grasp_head import decode_grasps
 from simbench.learning.targets import build_input
 from simbench.learning.train import config_from_dict
 from simbench.policies import policy_path
+from simbench.sensing.depth_holes import fill_holes
 from simbench.sensing.pointcloud import depth_to_valid_points
 
 __all__ = ["GAGraspDetector", "load_model"]
@@ -72,7 +76,8 @@ class GAGraspDetector(Detector):
     def __init__(self, weights: str | Path | None = None, per_seed: int = 4, top_k: int = 100,
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
                  seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
-                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048) -> None:
+                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
+                 fill_holes_px: int = 15, hole_margin: float = 0.02) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -88,11 +93,30 @@ class GAGraspDetector(Detector):
         self.width, self.width_margin = width, width_margin
         self.cloud, self.cloud_points = cloud, cloud_points
         self.candidates = candidates
+        if fill_holes_px < 0:
+            raise ValueError(f"fill_holes_px must be >= 0, got {fill_holes_px}")
+        self.fill_holes_px, self.hole_margin = fill_holes_px, hole_margin
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
         """Re-seed the point sampler (one stream per episode)."""
         self._rng = np.random.default_rng(seed)
+
+    def _check_cloud(self, depth: np.ndarray, valid: np.ndarray, K: np.ndarray,
+                     voxel_xyz: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame cloud for the width step and the collision check, and which of its
+        points were filled in (not measured).
+
+        ``cloud="full"``: the depth with holes up to ``fill_holes_px`` deep filled from their
+        nearest rim (:func:`simbench.sensing.depth_holes.fill_holes`), thinned by a stride to
+        at most ``cloud_points``; ``"voxels"``: the network's 5 mm voxels (~10 k points).
+        """
+        if self.cloud == "voxels":
+            pts = voxel_xyz.double().numpy()
+            return pts, np.zeros(len(pts), dtype=bool)
+        seen = fill_holes(depth, self.fill_holes_px) if self.fill_holes_px else depth
+        stride = max(1, -(-int((seen > 0).sum()) // self.cloud_points))
+        return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
 
     def detect(self, obs: Observation) -> GraspSet:
         depth = np.asarray(obs.depth, dtype=np.float32)
@@ -112,14 +136,7 @@ class GAGraspDetector(Detector):
         # Only the best-scored candidates go on to the (per-grasp) width and collision steps:
         # the output is at most top_k after NMS anyway, and these steps dominate the CPU time.
         rows = rows[np.argsort(-rows[:, 0], kind="stable")[: self.candidates]]
-        # The observed cloud the widths and the collision check use: the valid depth pixels
-        # thinned by a stride to at most ``cloud_points`` ("full") or the network's 5 mm
-        # voxels ("voxels", ~10 k points).
-        if self.cloud == "full":
-            cloud_cam = depth_to_valid_points(depth, obs.K)
-            cloud_cam = cloud_cam[::max(1, -(-len(cloud_cam) // self.cloud_points))]
-        else:
-            cloud_cam = voxel_xyz.double().numpy()
+        cloud_cam, inferred = self._check_cloud(depth, valid, obs.K, voxel_xyz)
         # One set of world-frame grasp poses, one world cloud and one k-d tree serve both the
         # width step and the collision check (both are frame-invariant point-in-box queries).
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
@@ -131,6 +148,10 @@ class GAGraspDetector(Detector):
         tree = cKDTree(cloud)
         if self.width == "cloud":
             w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
+            if self.hole_margin and inferred.any():
+                # Grasps whose closing region holds filled-in points (glass, most often).
+                near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
+                w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
             rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         keep = np.arange(len(rows))
         if self.collision_check:

@@ -40,3 +40,4 @@ def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
         # cv2.erode is the 3×3 minimum; inf (missing) never wins against a valid neighbour.
         cur = np.where(hole, cv2.erode(cur, kernel, borderType=cv2.BORDER_REPLICATE), cur)
     return np.where(cur == far, 0.0, cur).astype(np.float32)
+
