@@ -77,7 +77,7 @@ class GAGraspDetector(Detector):
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
                  seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
                  cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
-                 fill_holes_px: int = 15, hole_margin: float = 0.02) -> None:
+                 fill_holes_px: int = 0, hole_margin: float = 0.0) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
