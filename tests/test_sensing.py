@@ -241,3 +241,18 @@ def test_fill_holes_takes_the_nearest_rim_depth_and_stops_at_max_px():
     assert np.array_equal(f[valid], d[valid])  # measured depth never changes
     assert np.all(f[25:28, 25:39] == np.float32(0.8)) and np.all(f[28:36, 28:36] == 0)
     assert np.array_equal(fill_holes(d, 0), d)
+
+
+def test_local_hole_share_reads_the_missing_share_around_each_projected_point():
+    from simbench.sensing.depth_holes import local_hole_share
+
+    K = np.array([[100.0, 0, 50], [0, 100.0, 40], [0, 0, 1]])
+    valid = np.ones((80, 100), bool)
+    valid[30:51, 40:61] = False  # a 21×21 hole centred on pixel (u, v) = (50, 40)
+    pts = np.array([[0.0, 0.0, 0.5],      # projects to the hole's centre
+                    [0.2, 0.15, 0.5],     # pixel (90, 70): far from it
+                    [0.0, 0.0, -0.5],     # behind the camera
+                    [0.0, 0.0, 0.5]])
+    share = local_hole_share(valid, K, pts, window_px=21)
+    np.testing.assert_allclose(share, [1.0, 0.0, 0.0, 1.0])
+    assert local_hole_share(valid, K, pts[:1], window_px=41)[0] == pytest.approx(441 / 1681, abs=1e-6)

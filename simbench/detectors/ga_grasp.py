@@ -16,8 +16,11 @@ Per frame (seed 000 §3, inference):
    ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the network's ~10 k voxels instead);
 4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
    opening that encloses the points between the pads plus ``width_margin`` (2 cm), plus
-   ``hole_margin`` (2 cm) more where filled-in points lie between the pads (the unseen
-   object may be wider than its filled front) (:func:`simbench.gripper_model.enclosing_widths`)
+   ``hole_margin`` (2 cm) more where filled-in points lie between the pads and at least
+   ``hole_density`` (15 %) of the 31 × 31 pixels around the grasp centre lack depth
+   (:func:`simbench.sensing.depth_holes.local_hole_share`: failed depth on a surface, as on
+   glass, not an opaque edge's thin stereo shadow; the unseen object may be wider than its
+   filled front) (:func:`simbench.gripper_model.enclosing_widths`)
    — simbench post-processing steps, not seed 000's: the shipped width head has not learned
    more than the mean width (model card); ``width="net"`` keeps the network's widths;
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
@@ -52,7 +55,7 @@ from simbench.learning.grasp_head import decode_grasps
 from simbench.learning.targets import build_input
 from simbench.learning.train import config_from_dict
 from simbench.policies import policy_path
-from simbench.sensing.depth_holes import fill_holes
+from simbench.sensing.depth_holes import fill_holes, local_hole_share
 from simbench.sensing.pointcloud import depth_to_valid_points
 
 __all__ = ["GAGraspDetector", "load_model"]
@@ -77,7 +80,8 @@ class GAGraspDetector(Detector):
                  min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
                  seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
                  cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
-                 fill_holes_px: int = 0, hole_margin: float = 0.0) -> None:
+                 fill_holes_px: int = 15, hole_margin: float = 0.02,
+                 hole_density: float = 0.15) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -96,6 +100,7 @@ class GAGraspDetector(Detector):
         if fill_holes_px < 0:
             raise ValueError(f"fill_holes_px must be >= 0, got {fill_holes_px}")
         self.fill_holes_px, self.hole_margin = fill_holes_px, hole_margin
+        self.hole_density = hole_density
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -151,6 +156,8 @@ class GAGraspDetector(Detector):
             if self.hole_margin and inferred.any():
                 # Grasps whose closing region holds filled-in points (glass, most often).
                 near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
+                if self.hole_density:
+                    near_hole &= local_hole_share(valid, obs.K, rows[:, 13:16]) >= self.hole_density
                 w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
             rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         keep = np.arange(len(rows))

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fill_holes"]
+__all__ = ["fill_holes", "local_hole_share"]
 
 
 def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
@@ -41,3 +41,24 @@ def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
         cur = np.where(hole, cv2.erode(cur, kernel, borderType=cv2.BORDER_REPLICATE), cur)
     return np.where(cur == far, 0.0, cur).astype(np.float32)
 
+
+
+def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_cam: NDArray[np.floating],
+                     window_px: int = 31) -> NDArray[np.float64]:
+    """``(N,)`` share of missing pixels in the ``window_px`` square around each point's image.
+
+    Glass loses about a third of its pixels in blobs, an opaque edge only a thin stereo
+    shadow, so the share tells failed depth on a surface from an edge's shadow. Points behind
+    the camera or outside the image get 0.
+    """
+    share = cv2.blur((~valid).astype(np.float32), (window_px, window_px), borderType=cv2.BORDER_REPLICATE)
+    p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+    Kd = np.asarray(K, dtype=np.float64)
+    z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
+    u = np.rint(Kd[0, 0] * p[:, 0] / z + Kd[0, 2])
+    v = np.rint(Kd[1, 1] * p[:, 1] / z + Kd[1, 2])
+    h, w = valid.shape
+    ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    out = np.zeros(len(p))
+    out[ok] = share[v[ok].astype(int), u[ok].astype(int)]
+    return out
