@@ -97,8 +97,9 @@ class GAGraspDetector(Detector):
         self.width, self.width_margin = width, width_margin
         self.cloud, self.cloud_points = cloud, cloud_points
         self.candidates = candidates
-        if fill_holes_px < 0:
-            raise ValueError(f"fill_holes_px must be >= 0, got {fill_holes_px}")
+        if fill_holes_px < 0 or hole_margin < 0 or not 0 <= hole_density <= 1:
+            raise ValueError("need fill_holes_px >= 0, hole_margin >= 0 and 0 <= hole_density <= 1, "
+                             f"got {fill_holes_px}, {hole_margin}, {hole_density}")
         self.fill_holes_px, self.hole_margin = fill_holes_px, hole_margin
         self.hole_density = hole_density
         self.reset(seed)

@@ -13,6 +13,8 @@ hole holds the foreground surface next to it (a grey-scale erosion restricted to
 
 iterated ``max_px`` times, so a hole is closed from its rim inwards up to ``max_px`` pixels
 deep; wider missing regions (out of range, a wall of glass) keep their centre missing.
+:func:`local_hole_share` says how much depth is missing around a point: high on glass, low
+beside an opaque edge, whose only holes are a thin stereo shadow.
 """
 from __future__ import annotations
 
@@ -42,14 +44,15 @@ def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
     return np.where(cur == far, 0.0, cur).astype(np.float32)
 
 
-
 def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_cam: NDArray[np.floating],
                      window_px: int = 31) -> NDArray[np.float64]:
     """``(N,)`` share of missing pixels in the ``window_px`` square around each point's image.
 
     Glass loses about a third of its pixels in blobs, an opaque edge only a thin stereo
-    shadow, so the share tells failed depth on a surface from an edge's shadow. Points behind
-    the camera or outside the image get 0.
+    shadow, so the share tells failed depth on a surface from an edge's shadow. The default
+    31 px is 2.7 cm at the observation pose's ~0.55 m (fx ≈ 616 px at 640 × 480): about the
+    size of a grasped glass's cross-section. Points behind the camera or outside the image
+    get 0.
     """
     share = cv2.blur((~valid).astype(np.float32), (window_px, window_px), borderType=cv2.BORDER_REPLICATE)
     p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
