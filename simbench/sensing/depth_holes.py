@@ -22,8 +22,6 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.sensing.camera import Intrinsics
-
 __all__ = ["fill_holes", "local_hole_share"]
 
 
@@ -58,12 +56,12 @@ def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_c
     """
     share = cv2.blur((~valid).astype(np.float32), (window_px, window_px), borderType=cv2.BORDER_REPLICATE)
     p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
-    h, w = valid.shape
     Kd = np.asarray(K, dtype=np.float64)
+    z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
+    u = np.rint(Kd[0, 0] * p[:, 0] / z + Kd[0, 2])
+    v = np.rint(Kd[1, 1] * p[:, 1] / z + Kd[1, 2])
+    h, w = valid.shape
+    ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
     out = np.zeros(len(p))
-    front = np.flatnonzero(p[:, 2] > 1e-6)
-    uv = np.rint(Intrinsics(w, h, Kd[0, 0], Kd[1, 1], Kd[0, 2], Kd[1, 2]).project(p[front]))
-    inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-    u, v = uv[inside].astype(int).T
-    out[front[inside]] = share[v, u]
+    out[ok] = share[v[ok].astype(int), u[ok].astype(int)]
     return out
