@@ -57,6 +57,8 @@ def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_c
     share = cv2.blur((~valid).astype(np.float32), (window_px, window_px), borderType=cv2.BORDER_REPLICATE)
     p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
     Kd = np.asarray(K, dtype=np.float64)
+    # Pinhole u = fx·x/z + cx, as sensing.camera.Intrinsics.project; not imported from there:
+    # it pulls in MuJoCo, and detectors must not.
     z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
     u = np.rint(Kd[0, 0] * p[:, 0] / z + Kd[0, 2])
     v = np.rint(Kd[1, 1] * p[:, 1] / z + Kd[1, 2])
