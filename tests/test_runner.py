@@ -7,6 +7,7 @@ runtime), ``--workers 2`` (episodes split over processes) and the Ray backend.
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 
 import cv2
@@ -63,11 +64,14 @@ def test_one_worker_builds_each_scene_once():
 
 @pytest.mark.skipif(not ray_available(), reason="ray not installed (pip install 'simbench[ray]')")
 def test_ray_backend_gives_the_local_pools_tables(tmp_path):
-    # Scene 1's two trials, one per actor (Ray's start dominates: keep the episodes few).
+    # Scene 1's two trials on two actors (Ray's start dominates: keep the episodes few).
     out = tmp_path / "ray"
     result = run(tiny_config(write_suite(tmp_path), scenes=1, trials=2), out, workers=2, backend="ray")
     assert result.finished == 2 and not result.failures and result.stats.startup_s > 0
-    assert len(result.stats.pids) == 2
+    # Episodes ran in actors, not in the driver. Whether the second actor plays one is a race
+    # (actors start one after the other; the first may finish trial 0 before the second is
+    # up and take trial 1 too, as a loaded CI machine showed), so the count is not asserted.
+    assert os.getpid() not in result.stats.pids and 1 <= len(result.stats.pids) <= 2
     ref_att, ref_eps = tables(reference_run())
     att, eps = tables(out)
     pd.testing.assert_frame_equal(att, ref_att[ref_att.scene == 1].reset_index(drop=True))
