@@ -256,3 +256,19 @@ def test_local_hole_share_reads_the_missing_share_around_each_projected_point():
     share = local_hole_share(valid, K, pts, window_px=21)
     np.testing.assert_allclose(share, [1.0, 0.0, 0.0, 1.0])
     assert local_hole_share(valid, K, pts[:1], window_px=41)[0] == pytest.approx(441 / 1681, abs=1e-6)
+
+
+def test_fill_dense_holes_fills_blotchy_glass_but_not_a_thin_shadow():
+    from simbench.sensing.depth_holes import fill_dense_holes, fill_holes
+
+    d = np.full((80, 80), 0.8, np.float32)  # table
+    d[10:40, 10:40] = 0.5  # "glass" in front, most of it missing in blobs...
+    d[14:36, 14:36] = 0.0
+    d[50:70, 40:60] = 0.5  # an opaque box with a 2-px stereo shadow on its left
+    d[50:70, 38:40] = 0.0
+    f = fill_dense_holes(d, 15, min_share=0.2, window_px=21)  # corner 0.27, shadow ≤ 0.1
+    assert np.all(f[14:36, 14:36] == np.float32(0.5))  # the dense hole is filled
+    assert np.all(f[50:70, 38:40] == 0)  # the thin shadow stays as the sensor gave it
+    valid = d > 0
+    assert np.array_equal(f[valid], d[valid])
+    assert np.array_equal(fill_dense_holes(d, 15, 0.0), fill_holes(d, 15))  # no gate = every hole

@@ -4,7 +4,12 @@ Per frame (seed 000 §3, inference):
 
 1. the **noisy** depth is back-projected; ``num_points`` (20 000) points are sampled with the
    ``reset`` seed and voxelised at 5 mm with RGB ⊕ normal ⊕ xyz features
-   (:func:`simbench.learning.targets.build_input`, the same code the training used);
+   (:func:`simbench.learning.targets.build_input`, the same code the training used), after
+   the holes where ≥ ``input_fill_min_share`` (30 %) of the 31 × 31 pixels around lack depth
+   — blotchy glass, not an opaque edge's thin stereo shadow — are filled up to
+   ``input_fill_px`` (15) pixels from their rim
+   (:func:`simbench.sensing.depth_holes.fill_dense_holes`; the shipped network was trained
+   without it: an inference-time step, ``input_fill_px=0`` turns it off);
 2. the network (:class:`simbench.learning.ga_grasp_net.GAGraspNet`) prunes to predicted
    graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
    scores A angles × D depths; :func:`~simbench.learning.grasp_head.decode_grasps` turns
@@ -55,7 +60,7 @@ from simbench.learning.grasp_head import decode_grasps
 from simbench.learning.targets import build_input
 from simbench.learning.train import config_from_dict
 from simbench.policies import policy_path
-from simbench.sensing.depth_holes import fill_holes, local_hole_share
+from simbench.sensing.depth_holes import fill_dense_holes, fill_holes, local_hole_share
 from simbench.sensing.pointcloud import depth_to_valid_points
 
 __all__ = ["GAGraspDetector", "load_model"]
@@ -81,7 +86,8 @@ class GAGraspDetector(Detector):
                  seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
                  cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
                  fill_holes_px: int = 15, hole_margin: float = 0.02,
-                 hole_density: float = 0.15) -> None:
+                 hole_density: float = 0.15, input_fill_px: int = 15,
+                 input_fill_min_share: float = 0.3) -> None:
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -102,6 +108,10 @@ class GAGraspDetector(Detector):
                              f"got {fill_holes_px}, {hole_margin}, {hole_density}")
         self.fill_holes_px, self.hole_margin = fill_holes_px, hole_margin
         self.hole_density = hole_density
+        if input_fill_px < 0 or not 0 <= input_fill_min_share <= 1:
+            raise ValueError("need input_fill_px >= 0 and 0 <= input_fill_min_share <= 1, got "
+                             f"{input_fill_px}, {input_fill_min_share}")
+        self.input_fill_px, self.input_fill_min_share = input_fill_px, input_fill_min_share
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -130,7 +140,9 @@ class GAGraspDetector(Detector):
         if valid.sum() < 50:
             return GraspSet.empty()
         depth = np.where(valid, depth, 0.0).astype(np.float32)
-        x, voxel_xyz = build_input(obs.rgb, depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
+        net_depth = (fill_dense_holes(depth, self.input_fill_px, self.input_fill_min_share)
+                     if self.input_fill_px else depth)
+        x, voxel_xyz = build_input(obs.rgb, net_depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
                                    self.modalities, self._rng)
         with torch_threads(self.threads), torch.no_grad():
             out = self.net(x, voxel_xyz=voxel_xyz)

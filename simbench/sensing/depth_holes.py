@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fill_holes", "local_hole_share"]
+__all__ = ["fill_dense_holes", "fill_holes", "hole_share_map", "local_hole_share"]
 
 
 def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
@@ -44,6 +44,27 @@ def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
     return np.where(cur == far, 0.0, cur).astype(np.float32)
 
 
+def hole_share_map(valid: NDArray[np.bool_], window_px: int = 31) -> NDArray[np.float32]:
+    """(H, W) share of missing pixels in the ``window_px`` square around each pixel."""
+    return cv2.blur((~np.asarray(valid, dtype=bool)).astype(np.float32), (window_px, window_px),
+                    borderType=cv2.BORDER_REPLICATE)
+
+
+def fill_dense_holes(depth: NDArray[np.floating], max_px: int, min_share: float,
+                     window_px: int = 31) -> NDArray[np.float32]:
+    """:func:`fill_holes`, but only holes where at least ``min_share`` of the ``window_px``
+    square around them lacks depth: blotchy glass, not the thin stereo shadow or dropout
+    speckle of an opaque scene (which the sensor model puts in every training frame too).
+    """
+    d = np.asarray(depth, dtype=np.float32)
+    valid = np.isfinite(d) & (d > 0)
+    filled = fill_holes(d, max_px)
+    if min_share <= 0:
+        return filled
+    keep = valid | (hole_share_map(valid, window_px) >= min_share)
+    return np.where(keep, filled, 0.0).astype(np.float32)
+
+
 def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_cam: NDArray[np.floating],
                      window_px: int = 31) -> NDArray[np.float64]:
     """``(N,)`` share of missing pixels in the ``window_px`` square around each point's image.
@@ -54,7 +75,7 @@ def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_c
     size of a grasped glass's cross-section. Points behind the camera or outside the image
     get 0.
     """
-    share = cv2.blur((~valid).astype(np.float32), (window_px, window_px), borderType=cv2.BORDER_REPLICATE)
+    share = hole_share_map(valid, window_px)
     p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
     Kd = np.asarray(K, dtype=np.float64)
     # Pinhole u = fx·x/z + cx, as sensing.camera.Intrinsics.project; not imported from there:
