@@ -5,7 +5,10 @@ AP is the mean of their per-view differences (``view_AP``); its 95 % interval co
 bootstrap over views (10,000 resamples, seed 0). The interval covers the choice of test
 views, not training noise (another training seed can move a network's AP further).
 
-    python results/ga_grasp/paired_ap.py FILE.json [REFERENCE]   # default reference: the first detector
+    python results/ga_grasp/paired_ap.py FILE.json [MORE.json ...] [REFERENCE]
+
+Default reference: the first detector. Several files are joined (they must hold the same views
+in the same order: the same dataset and ``--max-scenes`` / ``--max-views``).
 """
 from __future__ import annotations
 
@@ -15,8 +18,8 @@ import sys
 import numpy as np
 
 
-def main(path: str, reference: str | None = None) -> None:
-    rows = json.load(open(path))
+def main(paths: list[str], reference: str | None = None) -> None:
+    rows = [r for path in paths for r in json.load(open(path))]
     ref = reference or rows[0]["detector"]
     rng = np.random.default_rng(0)
     for track in dict.fromkeys(r["track"] for r in rows):
@@ -33,4 +36,6 @@ def main(path: str, reference: str | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)
+    files = [a for a in sys.argv[1:] if a.endswith(".json")]
+    refs = [a for a in sys.argv[1:] if not a.endswith(".json")]
+    main(files, refs[0] if refs else None)
