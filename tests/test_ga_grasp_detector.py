@@ -57,3 +57,10 @@ def test_hole_margin_widens_only_grasps_that_enclose_missing_depth() -> None:
     assert np.all(np.isclose(grown, 0.0) | np.isclose(grown, expected))
     assert np.isclose(grown, 0.02).sum() >= 3  # the glass frame has grasps next to its holes
     assert np.isclose(grown, 0.0).sum() >= 1  # and grasps that enclose only measured depth
+
+
+def test_bad_hole_filling_options_are_one_line_errors() -> None:
+    with pytest.raises(ValueError, match="input_fill_min_share"):
+        get_detector("ga_grasp", input_fill_min_share=1.5)
+    with pytest.raises(ValueError, match="fill_holes_px"):
+        get_detector("ga_grasp", fill_holes_px=-1)

@@ -14,7 +14,8 @@ hole holds the foreground surface next to it (a grey-scale erosion restricted to
 iterated ``max_px`` times, so a hole is closed from its rim inwards up to ``max_px`` pixels
 deep; wider missing regions (out of range, a wall of glass) keep their centre missing.
 :func:`local_hole_share` says how much depth is missing around a point: high on glass, low
-beside an opaque edge, whose only holes are a thin stereo shadow.
+beside an opaque edge, whose only holes are a thin stereo shadow; :func:`fill_dense_holes`
+fills only where that share is high (the ``ga_grasp`` network's input).
 """
 from __future__ import annotations
 
