@@ -118,19 +118,19 @@ class GAGraspDetector(Detector):
         """Re-seed the point sampler (one stream per episode)."""
         self._rng = np.random.default_rng(seed)
 
-    def _check_cloud(self, depth: np.ndarray, valid: np.ndarray, K: np.ndarray,
+    def _check_cloud(self, seen: np.ndarray, valid: np.ndarray, K: np.ndarray,
                      voxel_xyz: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
         """Camera-frame cloud for the width step and the collision check, and which of its
         points were filled in (not measured).
 
-        ``cloud="full"``: the depth with holes up to ``fill_holes_px`` deep filled from their
-        nearest rim (:func:`simbench.sensing.depth_holes.fill_holes`), thinned by a stride to
-        at most ``cloud_points``; ``"voxels"``: the network's 5 mm voxels (~10 k points).
+        ``cloud="full"``: ``seen``, the depth with holes up to ``fill_holes_px`` deep filled
+        from their nearest rim (:func:`simbench.sensing.depth_holes.fill_holes`), thinned by
+        a stride to at most ``cloud_points``; ``"voxels"``: the network's 5 mm voxels (~10 k
+        points).
         """
         if self.cloud == "voxels":
             pts = voxel_xyz.double().numpy()
             return pts, np.zeros(len(pts), dtype=bool)
-        seen = fill_holes(depth, self.fill_holes_px) if self.fill_holes_px else depth
         stride = max(1, -(-int((seen > 0).sum()) // self.cloud_points))
         return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
 
@@ -140,8 +140,12 @@ class GAGraspDetector(Detector):
         if valid.sum() < 50:
             return GraspSet.empty()
         depth = np.where(valid, depth, 0.0).astype(np.float32)
-        net_depth = (fill_dense_holes(depth, self.input_fill_px, self.input_fill_min_share)
-                     if self.input_fill_px else depth)
+        # One hole filling serves the check cloud and (same depth limit, the default) the input.
+        seen = fill_holes(depth, self.fill_holes_px) if self.fill_holes_px else depth
+        net_depth = depth
+        if self.input_fill_px:
+            net_depth = fill_dense_holes(depth, self.input_fill_px, self.input_fill_min_share,
+                                         filled=seen if self.input_fill_px == self.fill_holes_px else None)
         x, voxel_xyz = build_input(obs.rgb, net_depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
                                    self.modalities, self._rng)
         with torch_threads(self.threads), torch.no_grad():
@@ -154,7 +158,7 @@ class GAGraspDetector(Detector):
         # Only the best-scored candidates go on to the (per-grasp) width and collision steps:
         # the output is at most top_k after NMS anyway, and these steps dominate the CPU time.
         rows = rows[np.argsort(-rows[:, 0], kind="stable")[: self.candidates]]
-        cloud_cam, inferred = self._check_cloud(depth, valid, obs.K, voxel_xyz)
+        cloud_cam, inferred = self._check_cloud(seen, valid, obs.K, voxel_xyz)
         # One set of world-frame grasp poses, one world cloud and one k-d tree serve both the
         # width step and the collision check (both are frame-invariant point-in-box queries).
         T = np.asarray(obs.world_T_cam, dtype=np.float64)

@@ -52,14 +52,17 @@ def hole_share_map(valid: NDArray[np.bool_], window_px: int = 31) -> NDArray[np.
 
 
 def fill_dense_holes(depth: NDArray[np.floating], max_px: int, min_share: float,
-                     window_px: int = 31) -> NDArray[np.float32]:
+                     window_px: int = 31,
+                     filled: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
     """:func:`fill_holes`, but only holes where at least ``min_share`` of the ``window_px``
     square around them lacks depth: blotchy glass, not the thin stereo shadow or dropout
     speckle of an opaque scene (which the sensor model puts in every training frame too).
+    ``filled``: ``fill_holes(depth, max_px)`` when the caller has it already.
     """
     d = np.asarray(depth, dtype=np.float32)
     valid = np.isfinite(d) & (d > 0)
-    filled = fill_holes(d, max_px)
+    if filled is None:
+        filled = fill_holes(d, max_px)
     if min_share <= 0:
         return filled
     keep = valid | (hole_share_map(valid, window_px) >= min_share)
