@@ -24,7 +24,10 @@ import pandas as pd
 
 __all__ = [
     "OUTCOMES",
+    "HARNESS_OUTCOMES",
     "END_REASONS",
+    "ROBOT_PARTS",
+    "HIT_THINGS",
     "COUNTED_OUTCOMES",
     "AttemptRecord",
     "EpisodeRecord",
@@ -43,18 +46,31 @@ __all__ = [
 PathLike = Union[str, "os.PathLike[str]"]
 
 OUTCOMES: tuple[str, ...] = (
-    "success", "missed", "slipped", "dropped", "unreachable", "collision",
+    "success", "missed", "slipped", "dropped", "unreachable", "collision", "ik_failure",
     "no_grasp", "detector_error", "sim_error",
 )
 """Attempt outcomes: success = the grasped object ended in the bin; missed = gripper closed
 on nothing; slipped = lost during the lift; dropped = lost in transit to the bin; unreachable
-= no valid grasp had an IK solution; collision = aborted on an arm/scene collision; no_grasp
-= the detector returned no grasps; detector_error = it raised or returned invalid grasps;
-sim_error = the simulation failed (unstable physics, timeout)."""
+= no valid grasp had an IK solution; collision = the arm or hand was measured to be blocked
+(``hit_part`` / ``hit_thing`` say what touched what first); ik_failure = the differential IK
+could not bring the reference to a pose the reachability check had accepted (a harness
+failure, not the detector's); no_grasp = the detector returned no grasps; detector_error = it
+raised or returned invalid grasps; sim_error = the simulation failed (unstable physics)."""
+
+HARNESS_OUTCOMES: frozenset[str] = frozenset({"ik_failure", "sim_error"})
+"""Outcomes that are failures of the harness (controller, physics), not of the detector."""
 
 END_REASONS: tuple[str, ...] = (
-    "cleared", "max_attempts", "no_grasp", "consecutive_failures", "sim_error",
+    "cleared", "emptied", "max_attempts", "no_grasp", "consecutive_failures", "sim_error",
 )
+"""Why an episode ended: cleared = every object was placed in the bin by a grasp; emptied = no
+object is left in play but some were lost or pushed into the bin without a grasp; the others
+end with objects still on the table."""
+
+ROBOT_PARTS: tuple[str, ...] = ("fingertip", "pad", "finger", "gripper", "camera", "arm")
+"""``hit_part`` values: the robot part of the first contact in a blocked motion."""
+HIT_THINGS: tuple[str, ...] = ("table", "bin", "target", "object", "floor", "robot")
+"""``hit_thing`` values: what that part touched (``target`` = the object the grasp aimed at)."""
 
 COUNTED_OUTCOMES: frozenset[str] = frozenset(OUTCOMES) - {"no_grasp", "sim_error"}
 
@@ -67,8 +83,12 @@ def is_counted(outcome: str) -> bool:
 @dataclass(frozen=True)
 class AttemptRecord:
     """One grasp attempt. ``score``/``width`` are NaN when no grasp was executed; ``object``
-    is the target object's name or ``""``; ``n_objects_lifted`` counts the objects carried
-    into the bin (2 when a grasp took two at once)."""
+    is the object the judge found grasped (or ``""``); ``target`` is the object the executed
+    grasp aimed at (nearest to the grasp point) and ``material`` its material kind (both
+    ``""`` when nothing was executed); ``n_objects_lifted`` counts the objects carried into
+    the bin (2 when a grasp took two at once); ``hit_part`` / ``hit_thing`` are the first
+    contact of a ``collision`` (see :data:`ROBOT_PARTS`, :data:`HIT_THINGS`; ``""``
+    otherwise)."""
 
     track: str
     scene: int
@@ -82,6 +102,10 @@ class AttemptRecord:
     width: float = math.nan
     n_grasps: int = 0
     n_objects_lifted: int = 0
+    target: str = ""
+    material: str = ""
+    hit_part: str = ""
+    hit_thing: str = ""
     detect_s: float = 0.0
     exec_s: float = 0.0
     physics_s: float = 0.0
@@ -93,13 +117,20 @@ class AttemptRecord:
             raise ValueError(f"outcome {self.outcome!r} not one of {', '.join(OUTCOMES)}")
         if bool(self.success) != (self.outcome == "success"):
             raise ValueError(f"success={self.success} contradicts outcome {self.outcome!r}")
+        if self.hit_part and self.hit_part not in ROBOT_PARTS:
+            raise ValueError(f"hit_part {self.hit_part!r} not one of {', '.join(ROBOT_PARTS)}")
+        if self.hit_thing and self.hit_thing not in HIT_THINGS:
+            raise ValueError(f"hit_thing {self.hit_thing!r} not one of {', '.join(HIT_THINGS)}")
 
 
 @dataclass(frozen=True)
 class EpisodeRecord:
     """One clear-the-table episode (a trial of a scene). ``attempts``/``successes`` follow
-    :data:`COUNTED_OUTCOMES`; ``placed`` is objects in the bin at the end (>= successes when
-    an attempt carried two); ``lost`` objects were knocked out of the workspace."""
+    :data:`COUNTED_OUTCOMES`. Every object ends in one of four states: ``placed`` in the bin
+    by a grasp of this episode (>= successes when an attempt carried two), ``pushed_in`` (it
+    reached the bin without being grasped), ``lost`` (knocked or dropped out of play), or
+    still on the table. ``cleared`` holds exactly when every object was placed
+    (``placed == n_objects``); pushed-in and lost objects never count toward it."""
 
     track: str
     scene: int
@@ -113,6 +144,7 @@ class EpisodeRecord:
     end_reason: str
     wall_s: float = 0.0
     placed: int = -1
+    pushed_in: int = 0
 
     def __post_init__(self) -> None:
         if self.end_reason not in END_REASONS:
@@ -121,6 +153,11 @@ class EpisodeRecord:
             raise ValueError(f"successes {self.successes} not in [0, attempts={self.attempts}]")
         if self.placed < 0:  # default: one object per successful attempt
             object.__setattr__(self, "placed", self.successes)
+        if self.placed + self.pushed_in + self.lost > self.n_objects:
+            raise ValueError(f"placed {self.placed} + pushed_in {self.pushed_in} + lost {self.lost} "
+                             f"exceed n_objects {self.n_objects}")
+        if bool(self.cleared) != (self.placed == self.n_objects):
+            raise ValueError(f"cleared={self.cleared} contradicts placed {self.placed} of {self.n_objects}")
 
 
 def _schema(cls: type) -> dict[str, str]:
