@@ -182,6 +182,26 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Paired B - A differences per track; with --fail-if-worse, exit 1 when B is significantly worse."""
+    from simbench.compare import CompareError, compare_runs, render_comparison, worse_reasons
+
+    try:
+        comp = compare_runs(Path(args.run_a), Path(args.run_b), alpha=args.alpha, resamples=args.resamples,
+                            seed=args.seed)
+    except CompareError as exc:
+        raise UsageError(str(exc)) from None
+    print(render_comparison(comp))
+    if args.fail_if_worse:
+        reasons = worse_reasons(comp)
+        if reasons:
+            more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
+            print(f"simbench compare: FAIL: B is worse than A: {reasons[0]}{more}", file=sys.stderr)
+            return 1
+        print(f"simbench compare: pass: B is not significantly worse than A on any track at alpha {args.alpha:g}")
+    return 0
+
+
 def cmd_scene(args: argparse.Namespace) -> int:
     """Write one trial's wrist frame and model files to a folder."""
     from simbench.scene_export import export_scene
@@ -300,6 +320,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", help="run directories")
     p.add_argument("--format", choices=["md", "csv", "tex", "html"], default="md", help="output format (default md)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("compare", help="paired comparison of two runs of one suite: B - A per track with "
+                                       "paired-bootstrap intervals, McNemar on cleared episodes")
+    p.add_argument("run_a", metavar="RUN_A", help="run directory A (the reference)")
+    p.add_argument("run_b", metavar="RUN_B", help="run directory B (the candidate)")
+    p.add_argument("--fail-if-worse", action="store_true",
+                   help="exit 1 when on any track B is significantly worse than A (an interval below 0, "
+                        "or McNemar p < alpha with fewer B-only clears)")
+    p.add_argument("--alpha", type=float, default=0.05,
+                   help="intervals are at level 1 - alpha, McNemar at alpha; per test, not split over tracks "
+                        "(default 0.05)")
+    p.add_argument("--resamples", type=_positive_int, default=2000, help="bootstrap resamples (default 2000)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="bootstrap seed (default 0)")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("scene", help="write rgb.png, depth.png/.npy, scene.xml/.mjb and qpos.npy of one trial")
     p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")

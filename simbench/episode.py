@@ -9,9 +9,12 @@ returns plain records. The loop per attempt:
 3. candidates in score order: convert to the TCP pose (choosing, of the two symmetric
    2-finger poses, the one needing less wrist rotation) and keep the first whose pre-grasp
    and grasp poses kinematic IK reaches — else ``unreachable``;
-4. execute through physics, judge, then take placed and knocked-out objects out of play.
+4. execute through physics, judge, then take placed, pushed-in and knocked-out objects out
+   of play. An object in the bin counts as *placed* only when this attempt held it; one that
+   got there otherwise is *pushed in*; one off the table or out of the workspace is *lost*.
 
-The episode ends when the workspace is empty (``cleared``), after ``max_attempts``, after
+The episode ends when no object is left in play — ``cleared`` when every object was placed,
+``emptied`` when some were pushed in or lost — after ``max_attempts``, after
 ``consecutive_failures`` failures in a row (when set), when the detector has no usable grasp
 (``no_grasp``, also after ``unreachable``: a deterministic detector would repeat itself), or
 when physics diverges (``sim_error``).
@@ -37,6 +40,7 @@ from simbench.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.sensing.camera import RGBDCamera, RGBDFrame
 from simbench.sensing.depth_noise import DepthNoise
 from simbench.world import robot
+from simbench.world.materials import pad_friction
 from simbench.world.scene import SceneModel, build_scene
 from simbench.world.trial import start_trial
 
@@ -65,7 +69,8 @@ class SceneRuntime:
             sm.model, sm.info.geom_object, bin_center=suite.bin.center,
             bin_rim_height=sm.info.table_height + suite.bin.wall_height,
             table_height=sm.info.table_height,
-            config=ExecutorConfig(pregrasp_distance=p.pregrasp_distance, lift_height=p.lift_height))
+            config=ExecutorConfig(pregrasp_distance=p.pregrasp_distance, lift_height=p.lift_height),
+            pad_friction=np.array([pad_friction(a.material) for a in sm.assets]))
         return cls(suite=suite, scene=sm, data=data, camera=camera, noise=DepthNoise(suite.noise),
                    executor=executor)
 
@@ -78,7 +83,8 @@ class _State:
     """Which objects are still in play during an episode."""
 
     active: np.ndarray  # (N,) bool: on the table in the workspace
-    placed: int = 0
+    placed: int = 0  # put in the bin by a grasp
+    pushed_in: int = 0  # reached the bin without being grasped
     lost: int = 0
 
 
@@ -132,6 +138,24 @@ def first_observation(rt: SceneRuntime, trial: int, seed: int,
     return observe(rt, np.random.default_rng(seeds.noise), state, privileged=privileged)
 
 
+def aimed_object(rt: SceneRuntime, point: np.ndarray, active: np.ndarray) -> int:
+    """The active object whose collision geometry is nearest to ``point`` (world), or -1.
+
+    Distance to each collision geom's oriented bounding box (``geom_aabb`` in the geom frame):
+    ``|max(|R^T (p - x) - c| - h, 0)|``; 0 inside. The grasp's target for outcome bookkeeping.
+    """
+    m, d = rt.scene.model, rt.data
+    owner = np.asarray(rt.scene.info.geom_object)
+    geoms = np.flatnonzero((owner >= 0) & active[np.clip(owner, 0, None)])
+    if len(geoms) == 0:
+        return -1
+    rel = point[None, :] - d.geom_xpos[geoms]
+    local = np.einsum("nji,nj->ni", d.geom_xmat[geoms].reshape(-1, 3, 3), rel)
+    box = m.geom_aabb[geoms]
+    dist = np.linalg.norm(np.maximum(np.abs(local - box[:, :3]) - box[:, 3:], 0.0), axis=1)
+    return int(owner[geoms[int(np.argmin(dist))]])
+
+
 def _wrist_turn(tcp: np.ndarray, home: np.ndarray) -> float:
     """Angle (rad) between the TCP closing axes of a pose and the home pose."""
     return float(np.arccos(np.clip(np.dot(tcp[:3, 1], home[:3, 1]), -1.0, 1.0)))
@@ -182,7 +206,6 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
     attempt = 0
     while True:
         if not state.active.any():
-            end_reason = "cleared"
             break
         if counted >= max_attempts:
             end_reason = "max_attempts"
@@ -221,12 +244,15 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             end_reason = "no_grasp"
             break
         row, tcp, _ik = chosen
+        aimed = aimed_object(rt, tcp[:3, 3], state.active)
+        aim = dict(target=info.objects[aimed].name if aimed >= 0 else "",
+                   material=info.objects[aimed].material if aimed >= 0 else "")
         was_in_bin = in_bin(_positions(rt), suite.bin, info.table_height)
         t0 = time.perf_counter()
         try:
             result = rt.executor.execute(rt.data, tcp, float(grasps.widths[row]))
         except SimulationError:
-            records.append(AttemptRecord(**base, object="", outcome="sim_error", success=False,
+            records.append(AttemptRecord(**base, **aim, object="", outcome="sim_error", success=False,
                                          score=float(grasps.scores[row]), width=float(grasps.widths[row]),
                                          n_grasps=len(grasps), detect_s=detect_s,
                                          exec_s=time.perf_counter() - t0))
@@ -236,11 +262,16 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
         pos = _positions(rt)
         now_in_bin = in_bin(pos, suite.bin, info.table_height) & (state.active | was_in_bin)
         verdict = judge_attempt(result, was_in_bin, now_in_bin)
-        # Bookkeeping: placed objects leave the bin (a person empties it), knocked-out ones are lost.
+        # Bookkeeping: objects in the bin leave it (a person empties it) — placed when this
+        # attempt held them, pushed in otherwise; knocked-out ones are lost.
+        held = set(result.in_hand_closed) | set(result.in_hand_lifted) | set(result.in_hand_at_bin)
         for i in verdict.placed:
             if state.active[i]:
                 state.active[i] = False
-                state.placed += 1
+                if i in held:
+                    state.placed += 1
+                else:
+                    state.pushed_in += 1
             _park(rt, i)
         knocked = out_of_workspace(pos, ws, table_height=info.table_height) & state.active
         for i in np.flatnonzero(knocked):
@@ -249,8 +280,13 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             _park(rt, int(i))
         mujoco.mj_forward(rt.scene.model, rt.data)
         success = verdict.outcome == "success"
+        hit = result.hit if verdict.outcome == "collision" else None
+        hit_thing = ""
+        if hit is not None:
+            hit_thing = ("target" if hit.object == aimed else "object") if hit.thing == "object" else hit.thing
         records.append(AttemptRecord(
-            **base, object=info.objects[verdict.target].name if verdict.target >= 0 else "",
+            **base, **aim, hit_part=hit.part if hit else "", hit_thing=hit_thing,
+            object=info.objects[verdict.target].name if verdict.target >= 0 else "",
             outcome=verdict.outcome, success=success, score=float(grasps.scores[row]),
             width=float(grasps.widths[row]), n_grasps=len(grasps), n_objects_lifted=verdict.n_lifted,
             detect_s=detect_s, exec_s=exec_s, physics_s=rt.executor.timings.physics_s,
@@ -261,11 +297,11 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
         if limit_fail and fails_in_row >= limit_fail:
             end_reason = "consecutive_failures"
             break
-    cleared = not state.active.any()
-    if cleared:
-        end_reason = "cleared"
+    cleared = state.placed == n
+    if not state.active.any():
+        end_reason = "cleared" if cleared else "emptied"
     episode = EpisodeRecord(track=info.track, scene=info.scene, trial=trial, seed=seed, n_objects=n,
                             attempts=counted, successes=successes, cleared=cleared, lost=state.lost,
                             end_reason=end_reason, wall_s=time.perf_counter() - t_episode,
-                            placed=state.placed)
+                            placed=state.placed, pushed_in=state.pushed_in)
     return episode, records

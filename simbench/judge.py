@@ -3,7 +3,11 @@
 Outcomes, checked in this order:
 
 - ``collision``: the arm was blocked on its way to the grasp (tracking error held above the
-  executor's threshold — it hit the table, the bin or the pile);
+  executor's threshold) with a robot-scene contact to show for it — it hit the table, the bin
+  or the pile;
+- ``ik_failure``: the grasp pose was not reached and nothing was hit: the differential IK did
+  not bring the reference to a pose the reachability check accepted, or the arm lagged its
+  reference without touching anything. Both are the harness's failures, not the detector's;
 - ``success``: an object that was between the pads after closing ended inside the bin;
 - ``missed``: the gripper closed on nothing;
 - ``slipped``: something was held after closing but not after the lift;
@@ -53,7 +57,8 @@ def judge_attempt(result: ExecutionResult, was_in_bin: np.ndarray, now_in_bin: n
     placed = tuple(int(i) for i in np.flatnonzero(now_in_bin & ~was_in_bin))
     n_lifted = len(result.in_hand_lifted)
     if not result.reached:
-        return Verdict("collision", -1, 0, placed)
+        blocked = result.failure == "blocked" and result.hit is not None
+        return Verdict("collision" if blocked else "ik_failure", -1, 0, placed)
     grasped = result.in_hand_closed
     target = grasped[0] if grasped else -1
     if any(i in placed for i in grasped):

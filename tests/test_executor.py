@@ -25,6 +25,7 @@ from simbench.control.motion import (
     translate_then_rotate,
 )
 from simbench.grasps import pose_matrix
+from simbench.control.contacts import Hit
 from simbench.judge import in_bin, judge_attempt
 from simbench.world import robot
 
@@ -165,6 +166,9 @@ def test_grasp_inside_table_is_collision(rig) -> None:
     assert not reachable
     assert not result.reached and result.blocked_in == "advance"
     assert verdict.outcome == "collision"
+    # The box is 8 cm tall and the fingers 7 cm long: the gripper's finger base lands on the
+    # box top (TCP 2.75 cm up) before the fingertips reach the table (TCP 1.75 cm up).
+    assert result.hit == Hit("gripper", "object", NAMES.index("box"))
     assert np.all(moved < 0.005)  # the blocked fingers may brush the box, never knock it away
     assert np.linalg.norm(data.site_xpos[ex.ids.tcp_site] - ex.home_tcp[:3, 3]) < 0.003
 
@@ -174,6 +178,7 @@ def test_fingertips_on_object_top_is_collision(rig) -> None:
     grasp[2, 3] = 0.09  # fingertips (1.75 cm below the TCP) land on the box top at 8 cm
     _, result, verdict, _ = _attempt(rig, grasp, width=0.03)
     assert verdict.outcome == "collision" and result.blocked_in == "advance"
+    assert result.hit is not None and (result.hit.part, result.hit.thing) == ("fingertip", "object")
 
 
 def test_divergence_raises_simulation_error(rig) -> None:
@@ -252,7 +257,13 @@ def test_judge_outcomes() -> None:
     none, zero = np.array([False, False]), np.array([True, False])
     assert judge_attempt(_result(), none, zero).outcome == "success"
     assert judge_attempt(_result(), zero, zero).outcome == "dropped"  # already in the bin before
-    assert judge_attempt(_result(reached=False, blocked_in="advance"), none, none).outcome == "collision"
+    blocked = _result(reached=False, blocked_in="advance", failure="blocked", hit=Hit("fingertip", "table"))
+    assert judge_attempt(blocked, none, none).outcome == "collision"
+    # Not reached with nothing hit, or a reference the IK could not bring there: the harness's failure.
+    assert judge_attempt(_result(reached=False, blocked_in="advance", failure="blocked"), none, none
+                         ).outcome == "ik_failure"
+    assert judge_attempt(_result(reached=False, blocked_in="advance", failure="unreached"), none, none
+                         ).outcome == "ik_failure"
     assert judge_attempt(_result(in_hand_closed=(), in_hand_lifted=(), in_hand_at_bin=()),
                          none, none).outcome == "missed"
     assert judge_attempt(_result(in_hand_lifted=(), in_hand_at_bin=()), none, none).outcome == "slipped"

@@ -131,8 +131,12 @@
       -->
       <joint type="slide" axis="0 1 0" range="0 0.0425" damping="2000" armature="1.0"/>
       <!--
-        Pads: rubber-like friction 1.2 (sliding), 0.01 m torsional (condim 4: resists the object
+        Pads: silicone-like elastomer, 0.01 m torsional friction (condim 4: resists the object
         spinning about the grip axis; 0.01 m ~ effective radius of a 22 x 35 mm pad patch).
+        Sliding friction 1.0 here is the pad against the table, the bin and other non-object
+        geoms (dry rubber on solids, CRC Handbook via GraspIt!'s table); while a pad touches an
+        object the executor sets it to that object's pad-object value
+        (simbench/world/materials.py PAD_FRICTION: 0.6 glass ... 1.0 cardboard).
         priority=1: pad friction / solref / solimp win over the object's in every pad contact.
         solref 0.01 s time constant, critical damping, and solimp 0.95..0.99 over 1 mm: stiffer
         than MuJoCo's defaults (0.02 s; 0.9..0.95), still 5 timesteps so it is stable. Measured
@@ -142,7 +146,7 @@
       -->
       <default class="pad">
         <geom type="box" group="3" contype="1" conaffinity="1" density="0" condim="4"
-              priority="1" friction="1.2 0.01 0.0001" solref="0.01 1"
+              priority="1" friction="1.0 0.01 0.0001" solref="0.01 1"
               solimp="0.95 0.99 0.001 0.5 2" rgba="0.3 0.8 0.3 0.5"/>
       </default>
     </default>
@@ -275,8 +279,8 @@
                             pos="0.045 0 0.030" material="aluminium"/>
                       <geom class="gripper_visual" type="cylinder" size="0.006 0.0005"
                             pos="0.065 0 0.0475" material="camera_glass"/>
-                      <geom class="gripper_collision" type="box" size="0.0125 0.045 0.0125"
-                            pos="0.065 0 0.035"/>
+                      <geom name="wrist_camera_collision" class="gripper_collision" type="box"
+                            size="0.0125 0.045 0.0125" pos="0.065 0 0.035"/>
                       <camera name="wrist" pos="0.065 0 0.0475" xyaxes="0 1 0 1 0 0" fovy="42.6"/>
 
                       <!--

@@ -21,9 +21,10 @@ objects touch the fingers; nothing but physics moves objects.
 Blocked arm: the measured TCP deviating from the reference TCP by more than ``blocked_error``
 for ``blocked_time`` means something immovable is in the way (table, bin, a jammed pile, the
 fingertips landing on an object). The reference then snaps to the measured joints (a
-collision reflex, as the Franka controller's) and the arm retreats. A reference that cannot
-reach the grasp pose (the IK keeps the hand ``table_clearance`` above the table) is also
-reported as not reached.
+collision reflex, as the Franka controller's) and the arm retreats; the first robot-scene
+contact of that motion (:mod:`simbench.control.contacts`) says what hit what. A reference
+the differential IK cannot bring to the grasp pose, which the reachability check accepted,
+is reported apart (``failure="unreached"``): a failure of the controller, not a collision.
 
 Measured, 2 shared CPU cores (numbers in the commit log). Test scene of
 tests/test_executor.py (primitive objects): one pick-and-place is 5.7–8.8 s simulated
@@ -40,6 +41,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from simbench.control.contacts import ContactClassifier, Hit
 from simbench.control.gripper import CloseConfig, Gripper
 from simbench.control.ik import (
     PANDA_MAX_JOINT_SPEED,
@@ -106,12 +108,14 @@ class ExecutionResult:
     """What happened, as observations for the judge."""
 
     reached: bool  # the grasp pose was reached without being blocked
-    blocked_in: str  # motion segment where the arm got blocked ("" if never)
+    blocked_in: str  # approach segment where the arm stopped ("" if never)
     in_hand_closed: tuple[int, ...]  # objects touching both fingers after closing
     in_hand_lifted: tuple[int, ...]  # ... after the lift
     in_hand_at_bin: tuple[int, ...]  # ... over the bin, before opening
     final_opening: float  # pad separation when the close stalled (m)
     sim_time: float
+    failure: str = ""  # why the grasp pose was not reached: "blocked" or "unreached" ("" if it was)
+    hit: Hit | None = None  # first robot-scene contact of the blocked segment
 
 
 class PickPlaceExecutor:
@@ -119,7 +123,8 @@ class PickPlaceExecutor:
 
     def __init__(self, model: mujoco.MjModel, geom_object: np.ndarray, bin_center: tuple[float, float],
                  bin_rim_height: float, table_height: float = 0.0,
-                 config: ExecutorConfig | None = None) -> None:
+                 config: ExecutorConfig | None = None, pad_friction: np.ndarray | None = None) -> None:
+        """``pad_friction``: pad-object sliding friction per object index (None: the model's)."""
         self.model = model
         self.config = cfg = config or ExecutorConfig()
         self.ids = ids = robot.RobotIds.from_model(model)
@@ -134,6 +139,9 @@ class PickPlaceExecutor:
         self._ff = -model.actuator_biasprm[acts, 2] / model.actuator_gainprm[acts, 0]  # kv / kp
         self._ctrl_lo, self._ctrl_hi = model.actuator_ctrlrange[acts, 0], model.actuator_ctrlrange[acts, 1]
         self.gripper = Gripper(model, ids, self.geom_object)
+        self.gripper.set_object_pad_friction(pad_friction)
+        self.contacts = ContactClassifier(model, self.geom_object)
+        self.last_hit: Hit | None = None  # first contact of the last follow() (None: none)
         self._joint_speed = PANDA_MAX_JOINT_SPEED * SPEED_FRACTION
         self.timings = Timings()
         self._q_ref = robot.HOME_QPOS.copy()
@@ -168,6 +176,7 @@ class PickPlaceExecutor:
                 c = q_from + (k / n) * (q_to - q_from) + ff
                 data.ctrl[acts] = np.clip(c, self._ctrl_lo, self._ctrl_hi)
                 mujoco.mj_step(self.model, data)
+        self.gripper.update_pad_friction(data)
         self.timings.physics_s += time.perf_counter() - t0
         self._check(data)
 
@@ -196,6 +205,7 @@ class PickPlaceExecutor:
         cfg, dt = self.config, self.config.control_dt
         blocked_for, t, err = 0.0, 0.0, 0.0
         self.max_tracking_error = 0.0
+        self.last_hit = None
         n_move = int(np.ceil(segment.duration / dt))
         for k in range(n_move + int(np.ceil(cfg.max_settle_time / dt))):
             t += dt
@@ -204,6 +214,8 @@ class PickPlaceExecutor:
             ref_tcp = self.ik.current_tcp()
             self.timings.ik_s += time.perf_counter() - t0
             err = self._track(data, q_new, ref_tcp)
+            if self.last_hit is None:
+                self.last_hit = self.contacts.first_hit(data)
             blocked_for = blocked_for + dt if err > cfg.blocked_error else 0.0
             if blocked_for >= cfg.blocked_time:
                 return self._reflex(data)
@@ -292,12 +304,13 @@ class PickPlaceExecutor:
         cfg, sp = self.config, self.config.speeds
         t_start = data.time
         self._warnings0 = self._divergence_warnings(data)
+        self.gripper.reset_pad_friction()
         mujoco.mj_forward(self.model, data)
         self._q_ref = self._arm_q(data)
         approach = grasp_tcp[:3, 2]
         pregrasp = pose_matrix(grasp_tcp[:3, :3], grasp_tcp[:3, 3] - cfg.pregrasp_distance * approach)
         self.set_opening(data, width + cfg.width_clearance)
-        blocked_in = ""
+        blocked_in, failure, hit = "", "", None
         # Redundancy hint for the approach: the reachability check's solution at the grasp.
         t0 = time.perf_counter()
         r_pre = self.ik.solve(pregrasp, robot.HOME_QPOS)
@@ -307,8 +320,10 @@ class PickPlaceExecutor:
         try:
             start = self.ik.tcp_pose(self._q_ref)
             for seg in translate_then_rotate(start, pregrasp, grasp_tcp, sp):
-                if self.follow(data, seg, settle=seg.name == "advance"):
+                failure = self.follow(data, seg, settle=seg.name == "advance")
+                if failure:
                     blocked_in = seg.name
+                    hit = self.last_hit if failure == "blocked" else None
                     break
         finally:
             self.ik.set_posture()
@@ -349,4 +364,4 @@ class PickPlaceExecutor:
         self.move_joints(data, robot.HOME_QPOS)
         return ExecutionResult(reached=reached, blocked_in=blocked_in, in_hand_closed=in_closed,
                                in_hand_lifted=in_lifted, in_hand_at_bin=in_bin, final_opening=opening,
-                               sim_time=data.time - t_start)
+                               sim_time=data.time - t_start, failure=failure, hit=hit)

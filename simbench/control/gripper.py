@@ -6,6 +6,12 @@ damping makes its free speed 0.1 m/s. Closing ramps the command down at the 2F-8
 until the pads stall on something, then commands 0 so the servo squeezes at its force limit,
 as the real gripper holds an object. Everything here only reads contacts and joint state:
 objects move by physics alone.
+
+Grip friction follows the object: :meth:`Gripper.update_pad_friction` gives each pad the
+pad-object coefficient of the object it touches (``materials.PAD_FRICTION``; the pads have
+contact priority, so MuJoCo uses the pad's value in every pad contact) and the model's value
+when it touches no object. It is called once per control period, so a new contact's first
+period (20 ms, while the pads are still closing) uses the previous value.
 """
 
 from __future__ import annotations
@@ -44,6 +50,31 @@ class Gripper:
         self._side = np.full(model.ngeom, -1, dtype=np.int8)
         for side, joint in enumerate(ids.finger_joints):
             self._side[model.geom_bodyid == model.jnt_bodyid[joint]] = side
+        self._pads = np.asarray(ids.pad_geoms)
+        self._pad_default = model.geom_friction[self._pads, 0].copy()
+        self._pad_by_object: np.ndarray | None = None
+
+    def set_object_pad_friction(self, per_object: np.ndarray | None) -> None:
+        """Pad-object sliding friction per object index (None: the model's pad value always)."""
+        self._pad_by_object = None if per_object is None else np.asarray(per_object, dtype=float)
+        self.reset_pad_friction()
+
+    def reset_pad_friction(self) -> None:
+        """Back to the model's pad friction (each attempt starts from it: determinism)."""
+        self.model.geom_friction[self._pads, 0] = self._pad_default
+
+    def update_pad_friction(self, data: mujoco.MjData) -> None:
+        """Each pad gets the lowest pad-object friction of the objects it touches now."""
+        if self._pad_by_object is None:
+            return
+        n = data.ncon
+        g = data.contact.geom[:n] if n else np.zeros((0, 2), dtype=np.int32)
+        for k, pad in enumerate(self._pads):
+            other = np.concatenate([g[g[:, 0] == pad, 1], g[g[:, 1] == pad, 0]])
+            objs = self.geom_object[other]
+            objs = objs[objs >= 0]
+            mu = float(self._pad_by_object[objs].min()) if len(objs) else float(self._pad_default[k])
+            self.model.geom_friction[pad, 0] = mu
 
     def opening(self, data: mujoco.MjData) -> float:
         """Pad separation (m): the ``opening`` tendon length (= q_left + q_right)."""

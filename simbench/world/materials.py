@@ -18,11 +18,23 @@ porcelain/stoneware 2.3-2.5, aluminium 2.70, solid paperboard 0.6-0.8, beech/pin
 0.5-0.75. Objects are modelled as walls of these substances (see objects.py), so the mass
 is the mass of an empty container.
 
-Friction is MuJoCo's sliding coefficient. MuJoCo combines two geoms' friction with the
-element-wise *maximum*, so against the gripper pads (rubber-like, set high in the robot
-model) the pad value usually wins; these values matter mostly for object-table and
-object-object contacts. Ranges are dry rubber/wood-contact ballparks from the tribology
-literature: glass 0.6-0.9 against rubber, hard plastics 0.5-0.8, cardboard 0.7-1.0.
+Friction is MuJoCo's sliding coefficient. ``Material.friction`` is the object's own value,
+used for object-table and object-object contacts (MuJoCo combines two geoms' friction with
+the element-wise maximum). Ranges are dry-contact ballparks: glass 0.6-0.9, hard plastics
+0.5-0.8, cardboard 0.7-1.0.
+
+The gripper pads are a silicone-like elastomer, and what they grip with depends on what
+they touch: :data:`PAD_FRICTION` gives the pad-object sliding coefficient per substance,
+which the executor puts on the pads while they touch that object (the pads have contact
+priority, so their value is the one MuJoCo uses). Handbook tables give dry rubber on hard
+solids a static coefficient of 1 or more (CRC Handbook of Chemistry and Physics, "rubber on
+solids 1-4"; GraspIt!'s material table, Miller & Allen 2004, uses 1.0 static / 0.9 kinetic
+for rubber on glass, metal, wood and plastic). MuJoCo has one coefficient, and a grasp slips
+in the sliding regime, so the values below are kinetic and sit at the low end of that range
+for smooth, hard, non-porous surfaces (glass, glaze, polished metal, smooth clear plastics:
+0.6-0.7; waxy polyolefins PP/HDPE 0.6 for their low surface energy) and higher for rough or
+fibrous ones (painted metal, ABS 0.8; unglazed ceramic, wood 0.9; cardboard 1.0). They are
+ballparks within published ranges, not measurements of a 2F-85 pad.
 """
 
 from __future__ import annotations
@@ -83,6 +95,16 @@ class Substance:
 
 
 # Substances (densities and friction: see the module docstring).
+# Pad-object sliding friction per substance (silicone-like pad; module docstring).
+PAD_FRICTION: dict[str, float] = {
+    "soda_lime_glass": 0.6, "pet": 0.65, "pmma": 0.65, "polystyrene": 0.65,
+    "polypropylene": 0.6, "hdpe": 0.6, "abs": 0.8, "melamine": 0.7,
+    "ceramic": 0.9, "glazed_ceramic": 0.6, "aluminium": 0.7, "painted_aluminium": 0.8,
+    "cardboard": 1.0, "lacquered_cardboard": 0.7, "glossy_abs": 0.65, "wood": 0.9,
+}
+# A material without a known substance (e.g. a hand-made Material) grips like the smoothest
+# surface of its kind.
+_PAD_FRICTION_BY_KIND: dict[str, float] = {"general": 0.6, "glossy": 0.6, "transparent": 0.6}
 GLASS = Substance("soda_lime_glass", 2500.0, (0.6, 0.8))
 PET = Substance("pet", 1380.0, (0.6, 0.8))
 PMMA = Substance("pmma", 1180.0, (0.6, 0.8))
@@ -143,6 +165,11 @@ _BY_KIND: dict[str, dict[str, tuple[Substance, ...]]] = {
 }
 
 _METALS = (ALUMINIUM, PAINTED_ALUMINIUM)
+
+
+def pad_friction(material: Material) -> float:
+    """Sliding friction between a gripper pad and an object of this material."""
+    return PAD_FRICTION.get(material.substance, _PAD_FRICTION_BY_KIND[material.kind])
 
 
 def substances_for(kind: str, family: str) -> tuple[Substance, ...]:
