@@ -80,9 +80,13 @@ class TrackComparison:
 class Comparison:
     paired: PairedRuns
     tracks: tuple[TrackComparison, ...]
-    level: float
+    alpha: float  # intervals at level 1 - alpha, McNemar at alpha
     resamples: int
     seed: int
+
+    @property
+    def level(self) -> float:
+        return 1 - self.alpha
 
 
 def _digest(obj: Any) -> str | None:
@@ -186,22 +190,26 @@ def compare_runs(dir_a: Path, dir_b: Path, alpha: float = 0.05, resamples: int =
         ca, cb = rows["cleared_a"].to_numpy(bool), rows["cleared_b"].to_numpy(bool)
         b, c = int((ca & ~cb).sum()), int((cb & ~ca).sum())
         out.append(TrackComparison(str(track), n, rates, b, c, mcnemar_exact(b, c)))
-    return Comparison(paired, tuple(out), 1 - alpha, resamples, seed)
+    return Comparison(paired, tuple(out), alpha, resamples, seed)
 
 
 def worse_reasons(comp: Comparison) -> list[str]:
     """Why B is significantly worse than A: an interval wholly below 0, or McNemar p < alpha
     with fewer B-only than A-only clears (empty when it is not)."""
-    alpha = 1 - comp.level
+    alpha = comp.alpha  # kept as given: 1 - (1 - alpha) is not alpha in floating point
     reasons = []
     for t in comp.tracks:
         for name, d in t.rates.items():
             if d.hi < 0:  # NaN compares False: a rate over nothing is no evidence
-                reasons.append(f"{t.track}: {name} rate B - A {d.diff:+.3f}, {comp.level:.0%} interval "
+                reasons.append(f"{t.track}: {name} rate B - A {d.diff:+.3f}, {_pct(comp.level)} interval "
                                f"[{d.lo:+.3f}, {d.hi:+.3f}] below 0")
         if t.p < alpha and t.c < t.b:
             reasons.append(f"{t.track}: cleared by A only {t.b}, by B only {t.c} (McNemar p {t.p:.3g} < {alpha:g})")
     return reasons
+
+
+def _pct(level: float) -> str:
+    return f"{100 * level:g}%"  # 97.5% stays 97.5%, not a rounded 98%
 
 
 def _fmt(x: float, sign: bool = False) -> str:
@@ -213,8 +221,8 @@ def render_comparison(comp: Comparison) -> str:
     p = comp.paired
     lines = [f"A: {p.label_a}", f"B: {p.label_b}",
              f"suite {p.suite} (config {p.suite_digest}); {len(p.table)} paired episodes; "
-             f"{comp.resamples} paired-bootstrap resamples, seed {comp.seed}, {comp.level:.0%} percentile intervals",
-             "", f"| track | episodes | rate | A | B | B - A | {comp.level:.0%} interval | McNemar b / c | p |",
+             f"{comp.resamples} paired-bootstrap resamples, seed {comp.seed}, {_pct(comp.level)} percentile intervals",
+             "", f"| track | episodes | rate | A | B | B - A | {_pct(comp.level)} interval | McNemar b / c | p |",
              "|---|---:|---|---:|---:|---:|---|---:|---:|"]
     for t in comp.tracks:
         for name, d in t.rates.items():
