@@ -131,20 +131,25 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_baseline(args: argparse.Namespace) -> int:
-    """Write a regression baseline from a run directory."""
+    """Write a regression baseline (format simbench-baseline/2) from run directories, pooled."""
     from simbench.gate import GateError, write_baseline
 
     try:
         baseline = write_baseline([Path(r) for r in args.runs], Path(args.out))
     except GateError as exc:
         raise UsageError(str(exc)) from None
-    counts = "; ".join(f"{t} {c['successes']}/{c['attempts']}" for t, c in baseline["tracks"].items())
+    counts = "; ".join(f"{t} {c['successes']}/{c['attempts']} successes, {c['cleared']}/{c['episodes']} cleared, "
+                       f"{c['placed']}/{c['objects']} placed" for t, c in baseline["tracks"].items())
     print(f"baseline {args.out}: {counts}")
+    diverged = sum(c["sim_error_episodes"] for c in baseline["tracks"].values())
+    if diverged:  # check fails every run with a sim_error, so a rerun of this configuration may not pass
+        print(f"note: the baseline runs have {diverged} sim_error episode(s)", file=sys.stderr)
     return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    """CI gate: exit 1 with a one-line reason when the success rate dropped significantly."""
+    """CI gate: exit 1 with a one-line reason on a significant drop in success rate, attempts per
+    episode, completion or declutter, on any sim_error, or on an incomplete run."""
     from simbench.gate import GateError, check_run, config_note
 
     try:
@@ -302,14 +307,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("baseline", help="write a regression baseline (success counts per track) from a run, "
+    p = sub.add_parser("baseline", help="write a regression baseline (per track: successes, counted attempts, "
+                                        "episodes, cleared, placed, objects, sim_error episodes) from a run, "
                                         "or several runs of one configuration with other seeds, pooled")
     p.add_argument("runs", nargs="+", metavar="RUN", help="run directories (only their seeds may differ)")
     p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. results/baselines/NAME.json)")
     p.set_defaults(func=cmd_baseline)
 
-    p = sub.add_parser("check", help="CI regression gate: exit 1 when a run's success rate is significantly "
-                                     "below a baseline's")
+    p = sub.add_parser("check", help="CI regression gate: exit 1 when, on a track, a run's success rate, "
+                                     "counted attempts per episode, completion or declutter is significantly "
+                                     "below a baseline's (one-sided, Bonferroni over 4 tests x tracks), or "
+                                     "the run has a sim_error or failed or missing episodes")
     p.add_argument("run", help="run directory")
     p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
     p.add_argument("--alpha", type=float, default=0.05,

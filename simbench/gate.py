@@ -221,12 +221,21 @@ def attempts_rate_gate(a_run: int, e_run: int, a_base: int, e_base: int, alpha: 
     return GateResult(failed=p < alpha, p_value=p, reason=reason)
 
 
+def _success_gate(k_run: int, n_run: int, k_base: int, n_base: int, alpha: float, label: str) -> GateResult:
+    """:func:`drop_gate`, with a readable line for a run without counted attempts (p = 1 there:
+    the attempts-per-episode test is the one that catches a detector that never tries)."""
+    if n_run == 0:
+        return GateResult(False, 1.0, f"{label}: no counted attempts (0/0), nothing to compare with baseline "
+                                      f"{k_base}/{n_base}: p = 1, alpha = {alpha:g}")
+    return drop_gate(k_run, n_run, k_base, n_base, alpha=alpha, label=label)
+
+
 def _track_tests(track: str, mine: dict[str, int], base: dict[str, Any], alpha: float) -> list[GateResult]:
     """The four tests of one track, in the order a failure is reported (cause before effect)."""
     b = {k: int(base[k]) for k in COUNT_KEYS}
     return [
-        drop_gate(mine["successes"], mine["attempts"], b["successes"], b["attempts"], alpha=alpha,
-                  label=f"{track} success rate"),
+        _success_gate(mine["successes"], mine["attempts"], b["successes"], b["attempts"], alpha=alpha,
+                      label=f"{track} success rate"),
         attempts_rate_gate(mine["attempts"], mine["episodes"], b["attempts"], b["episodes"], alpha=alpha,
                            label=f"{track} counted attempts per episode"),
         drop_gate(mine["cleared"], mine["episodes"], b["cleared"], b["episodes"], alpha=alpha,
