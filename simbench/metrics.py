@@ -1,22 +1,32 @@
-"""Benchmark metrics: rates, Wilson intervals, the Table-4 aggregation, the regression test.
+"""Benchmark metrics: rates, their intervals, the Table-4 aggregation, the regression test.
 
-Definitions (DESIGN §4), over a set of episodes and their attempts:
+Definitions, over a set of episodes and their attempts:
 
 - success rate    = successes / attempts, attempts counted by
   :data:`simbench.records.COUNTED_OUTCOMES` (no_grasp and sim_error rows excluded);
-- completion rate = cleared episodes / episodes;
-- declutter rate  = objects placed in the bin / objects presented (sum of ``n_objects``).
+- completion rate = cleared episodes / episodes, an episode being cleared only when every
+  object was placed in the bin by one of its grasps (pushed-in and lost objects never count);
+- declutter rate  = objects placed in the bin by a grasp / objects presented.
 
-Totals pool counts (sum of successes / sum of attempts), as Table 4 of seed 000 does. The
-95 % interval is Wilson's score interval on the pooled counts; it treats attempts as
-independent, which ignores correlation within an episode (it is somewhat too narrow).
+Totals pool counts (sum of successes / sum of attempts), as Table 4 of the GA-Grasp paper
+does. Intervals (95 %):
+
+- success: Wilson's score interval on the pooled counts, which treats attempts as
+  independent, and beside it an episode-level (cluster) bootstrap: episodes resampled with
+  replacement, the pooled rate recomputed, percentiles taken. Attempts of one episode share a
+  scene and a detector's habits, so Wilson's interval is too narrow; the cluster interval is
+  the honest one. It is seeded (reports are reproducible) and left out below
+  :data:`MIN_CLUSTER_EPISODES` episodes, where a percentile bootstrap means little;
+- completion: Wilson's interval over episodes (episodes are independent).
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 from scipy.stats import fisher_exact
 
@@ -27,6 +37,7 @@ __all__ = [
     "TOTAL",
     "TABLE_COLUMNS",
     "wilson_interval",
+    "cluster_bootstrap_interval",
     "success_rate",
     "completion_rate",
     "declutter_rate",
@@ -44,8 +55,11 @@ TRACK_ORDER: tuple[str, ...] = ("transparent", "general")
 TOTAL = "Total"
 TABLE_COLUMNS: tuple[str, ...] = (
     "track", "scene", "episodes", "objects", "attempts", "successes", "success_rate",
-    "ci_low", "ci_high", "cleared", "completion_rate", "placed", "lost", "declutter_rate",
+    "ci_low", "ci_high", "episode_ci_low", "episode_ci_high", "cleared", "completion_rate",
+    "completion_ci_low", "completion_ci_high", "placed", "pushed_in", "lost", "declutter_rate",
 )
+MIN_CLUSTER_EPISODES = 5  # fewer episodes: no cluster interval (a dash)
+BOOTSTRAP_RESAMPLES = 2000
 
 
 def _ratio(k: float, n: float) -> float:
@@ -71,6 +85,28 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (lo, hi)
 
 
+def cluster_bootstrap_interval(k: np.ndarray, n: np.ndarray, seed: int | str = 0,
+                               resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95,
+                               min_clusters: int = MIN_CLUSTER_EPISODES) -> tuple[float, float]:
+    """Percentile interval of ``sum k / sum n`` with clusters (episodes) resampled.
+
+    ``k``, ``n``: successes and attempts per episode. Each of ``resamples`` draws picks E
+    episodes with replacement and pools them; draws with no attempts are dropped. ``seed``
+    (an int, or a label hashed with CRC-32) fixes the draws, so the interval is reproducible.
+    NaNs with fewer than ``min_clusters`` episodes or no attempts at all.
+    """
+    k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
+    if len(k) < max(min_clusters, 1) or n.sum() <= 0:
+        return (math.nan, math.nan)
+    s = zlib.crc32(seed.encode()) if isinstance(seed, str) else int(seed)
+    idx = np.random.default_rng(s).integers(0, len(k), size=(resamples, len(k)))
+    kk, nn = k[idx].sum(axis=1), n[idx].sum(axis=1)
+    rates = kk[nn > 0] / nn[nn > 0]
+    tail = 100.0 * (1.0 - level) / 2.0
+    lo, hi = np.percentile(rates, [tail, 100.0 - tail])
+    return (float(lo), float(hi))
+
+
 def counted_attempts(attempts: pd.DataFrame) -> pd.DataFrame:
     """The attempt rows that count (outcome in ``COUNTED_OUTCOMES``)."""
     return attempts[attempts["outcome"].isin(COUNTED_OUTCOMES)]
@@ -88,12 +124,16 @@ def completion_rate(episodes: pd.DataFrame) -> float:
 
 
 def _placed(episodes: pd.DataFrame) -> pd.Series:
-    """Objects in the bin per episode; files without ``placed`` fall back to ``successes``."""
+    """Objects placed by a grasp per episode; files without ``placed`` fall back to ``successes``."""
     return episodes["placed"] if "placed" in episodes.columns else episodes["successes"]
 
 
+def _pushed_in(episodes: pd.DataFrame) -> int:
+    return int(episodes["pushed_in"].sum()) if "pushed_in" in episodes.columns else 0
+
+
 def declutter_rate(episodes: pd.DataFrame) -> float:
-    """Objects placed in the bin / objects presented, over all episodes (NaN if none)."""
+    """Objects placed in the bin by a grasp / objects presented (NaN if none)."""
     return _ratio(int(_placed(episodes).sum()), int(episodes["n_objects"].sum()))
 
 
@@ -105,12 +145,19 @@ def _row(track: str, scene: str, objects: int, eps: pd.DataFrame, att: pd.DataFr
     rows = counted_attempts(att)
     k, n = int(rows["success"].sum()), len(rows)
     lo, hi = wilson_interval(k, n)
+    # The cluster interval resamples episodes: their own counts follow the attempt rule.
+    elo, ehi = cluster_bootstrap_interval(eps["successes"].to_numpy(), eps["attempts"].to_numpy(),
+                                          seed=f"{track}/{scene}")
+    cleared = int(eps["cleared"].sum())
+    clo, chi = wilson_interval(cleared, len(eps))
     placed = int(_placed(eps).sum())
     return {
         "track": track, "scene": scene, "episodes": len(eps), "objects": objects,
         "attempts": n, "successes": k, "success_rate": _ratio(k, n), "ci_low": lo, "ci_high": hi,
-        "cleared": int(eps["cleared"].sum()), "completion_rate": completion_rate(eps),
-        "placed": placed, "lost": int(eps["lost"].sum()),
+        "episode_ci_low": elo, "episode_ci_high": ehi,
+        "cleared": cleared, "completion_rate": completion_rate(eps),
+        "completion_ci_low": clo, "completion_ci_high": chi,
+        "placed": placed, "pushed_in": _pushed_in(eps), "lost": int(eps["lost"].sum()),
         "declutter_rate": _ratio(placed, int(eps["n_objects"].sum())),
     }
 

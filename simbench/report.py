@@ -1,17 +1,24 @@
 """Table-4 reports from attempts/episodes DataFrames: markdown, csv, LaTeX, html.
 
-Layout follows Table 4 of seed 000: per track the columns Scene, Objects, Attempts, Success
-Rate, Completion Rate and a Total row, plus two added columns, the Wilson 95 % interval of
-the success rate and the declutter rate. Percentages carry one decimal everywhere
-("82.0%", "100.0%"); a missing value is a dash. Formats:
+Layout follows Table 4 of the GA-Grasp paper: per track the columns Scene, Objects,
+Attempts, Success Rate, Completion Rate and a Total row, plus added columns: the success
+rate's Wilson and episode-bootstrap 95 % intervals, completion's Wilson interval over
+episodes, and the declutter rate (:mod:`simbench.metrics`). After the tables, "Where attempts
+went" (:mod:`simbench.breakdown`): every outcome's count and the objects lost / pushed in per
+track, success by target material on tracks that mix materials, and what each collision hit
+first. Percentages carry one decimal everywhere ("82.0%", "100.0%"); a missing value is a
+dash. Formats:
 
 - ``md``: a heading per track and a table per track (several runs: column groups prefixed
-  with the run label);
+  with the run label), then the breakdown tables;
 - ``csv``: tidy, one row per track × scene including Total, numeric rates as fractions
-  (columns :data:`simbench.metrics.TABLE_COLUMNS`, plus ``run`` first when comparing);
+  (columns :data:`simbench.metrics.TABLE_COLUMNS`, the outcome counts ``n_<outcome>``, and
+  ``material``: "" on these rows, a material on the per-material Total rows that follow;
+  ``run`` first when comparing);
 - ``tex``: booktabs; one run puts the tracks side by side under a two-level header like
-  the seed; several runs give one section per track with a column group per run;
-- ``html``: a table per track with a two-level header.
+  the paper; several runs give one section per track with a column group per run; the
+  breakdowns follow as tables of their own;
+- ``html``: a table per track with a two-level header, then the breakdowns.
 """
 
 from __future__ import annotations
@@ -22,9 +29,15 @@ from html import escape as _esc
 
 import pandas as pd
 
+from simbench.breakdown import hit_table, material_table, outcome_table
 from simbench.metrics import TOTAL, scene_table
+from simbench.records import OUTCOMES
 
-__all__ = ["FORMATS", "TRACK_TITLES", "render_report", "render_comparison", "format_pct"]
+__all__ = ["FORMATS", "TRACK_TITLES", "PRIVILEGED_LABEL", "render_report", "render_comparison",
+           "format_pct"]
+
+PRIVILEGED_LABEL = " (privileged: it sees the true object poses and meshes)"
+"""Appended to the heading of a run whose detector reads ground truth (the harness ceiling)."""
 
 FORMATS: tuple[str, ...] = ("md", "csv", "tex", "html")
 TRACK_TITLES: dict[str, str] = {
@@ -32,7 +45,8 @@ TRACK_TITLES: dict[str, str] = {
     "general": "General object grasping",
 }
 METRIC_HEADER: tuple[str, ...] = (
-    "Objects", "Attempts", "Success Rate", "95% CI", "Completion Rate", "Declutter")
+    "Objects", "Attempts", "Success Rate", "Wilson 95% CI", "Episode 95% CI", "Completion Rate",
+    "Completion 95% CI", "Declutter")
 
 Group = tuple[str, pd.DataFrame]  # (column-group label, scene_table rows of one track)
 
@@ -61,7 +75,9 @@ def _ci(lo: float, hi: float, style: _Style) -> str:
 def _cells(row: pd.Series, style: _Style) -> list[str]:
     return [
         str(int(row["objects"])), str(int(row["attempts"])), format_pct(row["success_rate"], style),
-        _ci(row["ci_low"], row["ci_high"], style), format_pct(row["completion_rate"], style),
+        _ci(row["ci_low"], row["ci_high"], style), _ci(row["episode_ci_low"], row["episode_ci_high"], style),
+        format_pct(row["completion_rate"], style),
+        _ci(row["completion_ci_low"], row["completion_ci_high"], style),
         format_pct(row["declutter_rate"], style),
     ]
 
@@ -105,7 +121,102 @@ def _caption(attempts: pd.DataFrame, episodes: pd.DataFrame) -> str:
         trials = f"{per_scene.min()} trial{'s' if per_scene.min() != 1 else ''} per scene"
     else:
         trials = f"{per_scene.min()}–{per_scene.max()} trials per scene"
-    return f"Detector: {dets}; {trials}; 95% CI: Wilson interval of the success rate."
+    return (f"Detector: {dets}; {trials}; success 95% intervals: Wilson over attempts and a "
+            f"bootstrap over episodes (the honest one: attempts of an episode are correlated); "
+            f"completion: Wilson over episodes; cleared = every object placed by a grasp.")
+
+
+# ------------------------------------------------------------------------- breakdowns
+Block = tuple[str, list[str], list[list[str]]]  # (heading, column names, rows of cells)
+BREAKDOWN_TITLE = "Where attempts went"
+_OUTCOME_NOTE = ("attempt rows per outcome (no_grasp and sim_error are not counted attempts); "
+                 "objects lost (knocked or dropped out of play) and pushed in (reached the bin "
+                 "without a grasp) never count toward completion or declutter; harness failures "
+                 "= (ik_failure + sim_error) / attempts in which the robot moved")
+
+
+def _breakdown_blocks(runs: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], style: _Style) -> list[Block]:
+    several = len(runs) > 1
+    lead = ["Run", "Track"] if several else ["Track"]
+    outcome_rows, material_rows, hit_rows = [], [], []
+    for label, (att, eps) in runs.items():
+        first = [label] if several else []
+        for r in outcome_table(att, eps).itertuples(index=False):
+            d = r._asdict()
+            outcome_rows.append(first + [d["track"], *(str(d[o]) for o in OUTCOMES), str(d["lost"]),
+                                         str(d["pushed_in"]), format_pct(d["harness_share"], style)])
+        for r in material_table(att).itertuples(index=False):
+            d = r._asdict()
+            material_rows.append(first + [d["track"], d["material"], str(d["attempts"]),
+                                          format_pct(d["success_rate"], style),
+                                          _ci(d["ci_low"], d["ci_high"], style),
+                                          *(str(d[o]) for o in OUTCOMES)])
+        for r in hit_table(att).itertuples(index=False):
+            hit_rows.append(first + [r.track, r.hit_part or "?", r.hit_thing or "?", str(r.collisions)])
+    blocks: list[Block] = [("Outcomes per track", lead + [*OUTCOMES, "objects lost", "pushed in",
+                                                          "harness failures"], outcome_rows)]
+    if material_rows:
+        blocks.append(("Success by target material", lead + ["Material", "Attempts", "Success Rate",
+                                                             "Wilson 95% CI", *OUTCOMES], material_rows))
+    if hit_rows:
+        blocks.append(("Collisions by first contact", lead + ["Robot part", "Hit", "Collisions"], hit_rows))
+    return blocks
+
+
+def _md_blocks(blocks: Sequence[Block]) -> list[str]:
+    out = [f"## {BREAKDOWN_TITLE}", "", _OUTCOME_NOTE[0].upper() + _OUTCOME_NOTE[1:] + ".", ""]
+    for heading, head, rows in blocks:
+        out += [f"### {heading}", "", "| " + " | ".join(head) + " |",
+                "|" + "|".join(":--" if not any(c.isdigit() for c in rows[0][i]) else "--:"
+                               for i in range(len(head))) + "|" if rows else "|" + "--|" * len(head)]
+        out += ["| " + " | ".join(r) + " |" for r in rows] + [""]
+    return out
+
+
+def _html_blocks(blocks: Sequence[Block]) -> list[str]:
+    e = _esc
+    out = [f"<h2>{e(BREAKDOWN_TITLE)}</h2>", f"<p>{e(_OUTCOME_NOTE)}</p>"]
+    for heading, head, rows in blocks:
+        out += [f"<h3>{e(heading)}</h3>", "<table>", "<thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in head)
+                + "</tr></thead>", "<tbody>"]
+        out += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in rows]
+        out += ["</tbody>", "</table>"]
+    return out
+
+
+def _tex_blocks(blocks: Sequence[Block]) -> list[str]:
+    out = []
+    for heading, head, rows in blocks:
+        out += [r"\begin{table}[t]", r"\centering", rf"\caption{{{_tex_escape(heading)}.}}",
+                rf"\begin{{tabular}}{{l{'r' * (len(head) - 1)}}}", r"\toprule",
+                " & ".join(_tex_escape(h.replace("_", " ")) for h in head) + r" \\", r"\midrule"]
+        out += [" & ".join(_tex_escape(c) for c in r) + r" \\" for r in rows]
+        out += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    return out
+
+
+def _with_blocks(text: str, fmt: str, runs: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]]) -> str:
+    blocks = _breakdown_blocks(runs, _PLAIN)  # plain cells: the TeX writer escapes them
+    extra = {"md": _md_blocks, "html": _html_blocks, "tex": _tex_blocks}[fmt](blocks)
+    return text.rstrip() + "\n\n" + "\n".join(extra).rstrip() + "\n"
+
+
+def _csv_with_outcomes(table: pd.DataFrame, attempts: pd.DataFrame) -> pd.DataFrame:
+    """Scene table + ``n_<outcome>`` counts per row, then per-material Total rows."""
+    counts = attempts.groupby(["track", "scene"])["outcome"].value_counts().unstack(fill_value=0)
+    counts = counts.reindex(columns=list(OUTCOMES), fill_value=0).add_prefix("n_").reset_index()
+    counts["scene"] = counts["scene"].astype(str)
+    totals = attempts.groupby("track")["outcome"].value_counts().unstack(fill_value=0)
+    totals = totals.reindex(columns=list(OUTCOMES), fill_value=0).add_prefix("n_").reset_index()
+    totals["scene"] = TOTAL
+    merged = table.merge(pd.concat([counts, totals], ignore_index=True), on=["track", "scene"], how="left")
+    merged[[f"n_{o}" for o in OUTCOMES]] = merged[[f"n_{o}" for o in OUTCOMES]].fillna(0).astype(int)
+    merged["material"] = ""
+    mats = material_table(attempts)
+    if len(mats):
+        rows = mats.rename(columns={o: f"n_{o}" for o in OUTCOMES}).assign(scene=TOTAL)
+        merged = pd.concat([merged, rows[[c for c in rows.columns if c in merged.columns]]], ignore_index=True)
+    return merged
 
 
 # ------------------------------------------------------------------------- markdown
@@ -206,17 +317,19 @@ def render_report(attempts: pd.DataFrame, episodes: pd.DataFrame, fmt: str = "md
     _check_fmt(fmt)
     table = scene_table(attempts, episodes)
     if fmt == "csv":
-        return _csv(table)
+        return _csv(_csv_with_outcomes(table, attempts))
     by_track = [(t, table[table["track"] == t]) for t in _tracks(table)]
     caption = _caption(attempts, episodes)
     if not by_track:
         return (f"# {title}\n\n" if title and fmt == "md" else "") + "No episodes.\n"
+    runs = {"run": (attempts, episodes)}
     if fmt == "tex":
-        return _tex([(None, [(_track_title(t), d) for t, d in by_track])], title, caption)
+        return _with_blocks(_tex([(None, [(_track_title(t), d) for t, d in by_track])], title, caption),
+                            fmt, runs)
     sections = [(_track_title(t), [(t, d)]) for t, d in by_track]
     if fmt == "md":
-        return _md(sections, title, caption, prefix=False)
-    return _html(sections, title, caption, two_level=False)
+        return _with_blocks(_md(sections, title, caption, prefix=False), fmt, runs)
+    return _with_blocks(_html(sections, title, caption, two_level=False), fmt, runs)
 
 
 def render_comparison(runs: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], fmt: str = "md",
@@ -225,7 +338,7 @@ def render_comparison(runs: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], fmt
     _check_fmt(fmt)
     tables = {label: scene_table(a, e) for label, (a, e) in runs.items()}
     if fmt == "csv":
-        frames = [t.assign(run=label) for label, t in tables.items()]
+        frames = [_csv_with_outcomes(t, runs[label][0]).assign(run=label) for label, t in tables.items()]
         if not frames:
             return ""
         both = pd.concat(frames, ignore_index=True)
@@ -234,11 +347,12 @@ def render_comparison(runs: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], fmt
     sections = [(_track_title(track), [(label, table[table["track"] == track])
                                        for label, table in tables.items()])
                 for track in tracks]
-    caption = "Runs: " + ", ".join(tables) + "; 95% CI: Wilson interval of the success rate."
+    caption = ("Runs: " + ", ".join(tables) + "; success 95% intervals: Wilson over attempts and a "
+               "bootstrap over episodes; completion: Wilson over episodes.")
     if not sections:
         return "No episodes.\n"
     if fmt == "md":
-        return _md(sections, title, caption, prefix=True)
+        return _with_blocks(_md(sections, title, caption, prefix=True), fmt, runs)
     if fmt == "html":
-        return _html(sections, title, caption, two_level=True)
-    return _tex(sections, title, caption)
+        return _with_blocks(_html(sections, title, caption, two_level=True), fmt, runs)
+    return _with_blocks(_tex(sections, title, caption), fmt, runs)

@@ -37,7 +37,7 @@ from simbench.config import Suite, parse_suite
 from simbench.policies import weights_digest
 from simbench.progress import PlainProgress, Progress
 from simbench.records import attempts_frame, episodes_frame, write_parquet
-from simbench.report import render_report
+from simbench.report import PRIVILEGED_LABEL, render_report
 from simbench.results_store import (
     EpisodeKey,
     FailedEpisode,
@@ -292,7 +292,8 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
                                    "dropped_records": store.dropped}
         manifest["sessions"].append(session)
         _write_atomic(out / MANIFEST, json.dumps(manifest, indent=2, default=str))
-        title = f"simbench {cfg.suite.name} — detector {info['name']}"
+        title = f"simbench {cfg.suite.name} — detector {info['name']}" + (
+            PRIVILEGED_LABEL if info["needs_privileged"] else "")
         keys = [k for k in cfg.episode_keys() if k not in store.episodes]
         display.start(len(cfg.episode_keys()), [(s.episode, s.attempts) for s in store.episodes.values()])
         last_write = [0.0]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from simbench.world import robot
+from simbench.world.materials import PAD_FRICTION
 
 BOX_HALF = (0.03, 0.03, 0.04)  # 60 x 60 x 80 mm, resting on the table top z = 0
 BOX_MASS = 0.5
@@ -88,11 +89,15 @@ def test_open_and_close_empty() -> None:
     assert abs(q_left - q_right) < 1e-4  # fingers coupled
 
 
-def test_hold_box_through_lift() -> None:
-    """Grasp a 0.5 kg, 60 mm box, lift 20 cm, hold 2 s: the box moves < 5 mm in the grasp."""
+@pytest.mark.parametrize("pad_mu", [None, min(PAD_FRICTION.values())], ids=["model-pad", "lowest-material"])
+def test_hold_box_through_lift(pad_mu: float | None) -> None:
+    """Grasp a 0.5 kg, 60 mm box, lift 20 cm, hold 2 s: the box moves < 5 mm in the grasp,
+    with the model's pad friction and with the lowest pad-object value (glass, glaze: 0.6)."""
     model = _hold_scene()
     data = mujoco.MjData(model)
     ids = robot.RobotIds.from_model(model)
+    if pad_mu is not None:
+        model.geom_friction[ids.pad_geoms, 0] = pad_mu
     box = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "box")
 
     # Pads (35 mm long, centred on the TCP) grip the box 10 mm above its centre: the
@@ -126,7 +131,7 @@ def test_hold_box_through_lift() -> None:
     lifted = data.xpos[box][2] - BOX_HALF[2]
     slip_lift = float(np.linalg.norm(rel_lifted - rel_grasped))
     slip_total = float(np.linalg.norm(rel_held - rel_grasped))
-    print(f"lifted {lifted * 1e3:.1f} mm, slip: lift {slip_lift * 1e3:.2f} mm, "
+    print(f"pad mu {model.geom_friction[ids.pad_geoms[0], 0]:.2f}: lifted {lifted * 1e3:.1f} mm, slip: lift {slip_lift * 1e3:.2f} mm, "
           f"lift + 2 s hold {slip_total * 1e3:.2f} mm")
     assert lifted > 0.19
     assert slip_total < 0.005

@@ -9,7 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from simbench.breakdown import hit_table, material_table, outcome_table
 from simbench.metrics import (
+    cluster_bootstrap_interval,
     completion_rate,
     declutter_rate,
     drop_gate,
@@ -74,7 +76,14 @@ def test_record_validation() -> None:
         EpisodeRecord("general", 0, 0, 0, 5, 3, 2, False, 0, "timeout")
     assert EpisodeRecord("general", 0, 0, 0, 5, 3, 2, False, 0, "max_attempts").placed == 2
     assert OUTCOMES == ("success", "missed", "slipped", "dropped", "unreachable", "collision",
-                        "no_grasp", "detector_error", "sim_error")
+                        "ik_failure", "no_grasp", "detector_error", "sim_error")
+    # Strict completion: cleared exactly when every object was placed by a grasp.
+    with pytest.raises(ValueError, match="cleared=True contradicts placed 4 of 5"):
+        EpisodeRecord("general", 0, 0, 0, 5, 5, 4, True, 0, "cleared", pushed_in=1)
+    with pytest.raises(ValueError, match="exceed n_objects"):
+        EpisodeRecord("general", 0, 0, 0, 3, 3, 2, False, 1, "emptied", pushed_in=1)
+    with pytest.raises(ValueError, match="hit_part 'elbow'"):
+        AttemptRecord("general", 0, 0, 0, "d", "", "collision", False, hit_part="elbow")
 
 
 def test_frames_schema_and_parquet_roundtrip(tmp_path, paper) -> None:
@@ -158,10 +167,14 @@ def test_markdown_report_layout(paper) -> None:
     assert md.startswith("# Table 4\n")
     assert "## Transparent object grasping" in md and "## General object grasping" in md
     assert md.index("Transparent") < md.index("General")
-    assert ("| Scene | Objects | Attempts | Success Rate | 95% CI | Completion Rate | Declutter |"
-            in md)
+    assert ("| Scene | Objects | Attempts | Success Rate | Wilson 95% CI | Episode 95% CI | "
+            "Completion Rate | Completion 95% CI | Declutter |" in md)
     assert "| 1 | 7 | 9 | 77.8% | " in md
-    assert "| Total | 50 | 61 | 82.0% | 70.5–89.6% | 100.0% | 100.0% |" in md
+    # One episode per scene: no cluster interval per scene; the Total pools 7 episodes.
+    assert "| 1 | 7 | 9 | 77.8% | 45.3–93.7% | – | 100.0% | 20.7–100.0% | 100.0% |" in md
+    assert "| Total | 50 | 61 | 82.0% | 70.5–89.6% | " in md
+    assert "% | 100.0% | 64.6–100.0% | 100.0% |" in md  # completion 7/7, Wilson over episodes
+    assert "## Where attempts went" in md and "| transparent | 50 | 11 | 0 |" in md
     assert "| Total | 48 | 53 | 90.6% |" in md
     assert "Detector: ga-grasp; 1 trial per scene" in md
 
@@ -170,7 +183,9 @@ def test_csv_is_tidy(paper) -> None:
     from io import StringIO
 
     df = pd.read_csv(StringIO(render_report(*paper, fmt="csv")))
-    assert len(df) == 2 * (7 + 1)
+    assert len(df) == 2 * (7 + 1)  # no per-material rows: these attempts name no material
+    totals = df[df.scene == "Total"]
+    assert totals["n_missed"].sum() == 11 + 5 and totals["n_success"].sum() == 98
     total = df[(df.track == "transparent") & (df.scene == "Total")].iloc[0]
     assert (total.objects, total.attempts) == (50, 61)
     assert total.success_rate == pytest.approx(50 / 61, abs=1e-6)
@@ -178,17 +193,17 @@ def test_csv_is_tidy(paper) -> None:
 
 def test_tex_side_by_side(paper) -> None:
     tex = render_report(*paper, fmt="tex", title="Real-to-sim Table 4")
-    assert r"\toprule" in tex and r"\bottomrule" in tex and r"\cmidrule(lr){2-7}" in tex
-    assert (r"\multicolumn{6}{c}{Transparent object grasping} & "
-            r"\multicolumn{6}{c}{General object grasping} \\") in tex
-    assert (r"Total & 50 & 61 & 82.0\% & 70.5--89.6\% & 100.0\% & 100.0\% & "
-            r"48 & 53 & 90.6\%") in tex
-    assert r"\begin{tabular}{lrrrrrrrrrrrr}" in tex
+    assert r"\toprule" in tex and r"\bottomrule" in tex and r"\cmidrule(lr){2-9}" in tex
+    assert (r"\multicolumn{8}{c}{Transparent object grasping} & "
+            r"\multicolumn{8}{c}{General object grasping} \\") in tex
+    assert r"Total & 50 & 61 & 82.0\% & 70.5--89.6\% & " in tex
+    assert r"\begin{tabular}{l" + "r" * 16 + "}" in tex
+    assert r"\caption{Outcomes per track.}" in tex
 
 
 def test_html_and_bad_format(paper) -> None:
     out = render_report(*paper, fmt="html")
-    assert out.count("<table>") == 2 and "<td>82.0%</td>" in out
+    assert out.count("<table>") == 3 and "<td>82.0%</td>" in out  # two tracks + outcomes
     with pytest.raises(ValueError, match="unknown report format"):
         render_report(*paper, fmt="pdf")
 
@@ -201,15 +216,57 @@ def test_comparison(paper) -> None:
     md = render_comparison(runs, fmt="md")
     assert "| Scene | baseline Objects |" in md and "candidate Success Rate" in md
     tex = render_comparison(runs, fmt="tex")
-    assert r"\multicolumn{6}{c}{baseline} & \multicolumn{6}{c}{candidate}" in tex
+    assert r"\multicolumn{8}{c}{baseline} & \multicolumn{8}{c}{candidate}" in tex
     assert r"\textit{Transparent object grasping}" in tex
     csv = render_comparison(runs, fmt="csv")
     assert csv.splitlines()[0].startswith("run,track,scene,")
     html = render_comparison(runs, fmt="html")
-    assert 'colspan="6">candidate' in html
+    assert 'colspan="8">candidate' in html
+    assert "| candidate | transparent | 47 | 14 |" in md  # outcome rows per run
 
 
 def test_empty_run() -> None:
     att, eps = attempts_frame([]), episodes_frame([])
     assert "No episodes." in render_report(att, eps, fmt="md")
     assert render_report(att, eps, fmt="csv").startswith("track,scene,")
+
+
+def test_cluster_interval_is_wider_when_episodes_differ() -> None:
+    # 20 episodes of 10 attempts: same pooled rate 0.5, either every episode at 0.5 or half
+    # the episodes all-success and half all-failure (perfectly correlated attempts).
+    n = np.full(20, 10)
+    even, split = np.full(20, 5), np.array([10] * 10 + [0] * 10)
+    lo_e, hi_e = cluster_bootstrap_interval(even, n)
+    lo_s, hi_s = cluster_bootstrap_interval(split, n)
+    w_lo, w_hi = wilson_interval(100, 200)
+    assert hi_e - lo_e < 1e-9  # no between-episode spread
+    assert (hi_s - lo_s) > 2.5 * (w_hi - w_lo)  # about sqrt(10) wider than Wilson's
+    assert lo_s < 0.5 < hi_s
+    assert cluster_bootstrap_interval(split, n, seed="x") == cluster_bootstrap_interval(split, n, seed="x")
+    assert all(math.isnan(v) for v in cluster_bootstrap_interval(split[:4], n[:4]))  # < 5 episodes
+    assert all(math.isnan(v) for v in cluster_bootstrap_interval(np.zeros(6), np.zeros(6)))
+
+
+def test_breakdowns_count_outcomes_materials_and_hits() -> None:
+    rows = [("success", "general", "", ""), ("success", "glossy", "", ""),
+            ("collision", "glossy", "fingertip", "target"), ("collision", "general", "camera", "table"),
+            ("collision", "general", "fingertip", "target"), ("ik_failure", "general", "", ""),
+            ("no_grasp", "", "", "")]
+    att = attempts_frame([AttemptRecord("general", 1, 0, i, "d", "", o, o == "success", material=m,
+                                        hit_part=p, hit_thing=t) for i, (o, m, p, t) in enumerate(rows)])
+    eps = episodes_frame([EpisodeRecord("general", 1, 0, 0, 4, 6, 2, False, 1, "no_grasp", placed=2,
+                                        pushed_in=1)])
+    out = outcome_table(att, eps).iloc[0]
+    assert (out.success, out.collision, out.ik_failure, out.no_grasp, out.lost, out.pushed_in) == (2, 3, 1, 1, 1, 1)
+    assert out.harness_share == pytest.approx(1 / 6)  # ik_failure over the 6 executed attempts
+    mats = material_table(att).set_index("material")
+    assert mats.loc["general", "attempts"] == 4 and mats.loc["general", "successes"] == 1
+    assert mats.loc["glossy", "success_rate"] == 0.5
+    hits = hit_table(att)
+    assert hits.iloc[0].tolist() == ["general", "fingertip", "target", 2]
+    md = render_report(att, eps, fmt="md")
+    assert "### Success by target material" in md and "### Collisions by first contact" in md
+    assert "| general | fingertip | target | 2 |" in md
+    # A track of one material gets no material table.
+    one = att[att.material != "glossy"]
+    assert material_table(one).empty
