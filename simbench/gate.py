@@ -56,6 +56,7 @@ __all__ = [
     "check_run",
     "load_baseline",
     "track_counts",
+    "track_tests",
     "write_baseline",
 ]
 
@@ -230,7 +231,7 @@ def _success_gate(k_run: int, n_run: int, k_base: int, n_base: int, alpha: float
     return drop_gate(k_run, n_run, k_base, n_base, alpha=alpha, label=label)
 
 
-def _track_tests(track: str, mine: dict[str, int], base: dict[str, Any], alpha: float) -> list[GateResult]:
+def track_tests(track: str, mine: dict[str, int], base: dict[str, Any], alpha: float) -> list[GateResult]:
     """The four tests of one track, in the order a failure is reported (cause before effect)."""
     b = {k: int(base[k]) for k in COUNT_KEYS}
     return [
@@ -280,7 +281,7 @@ def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05) -> CheckR
         lines.append(f"FAIL {diverged}" if diverged else f"pass {track} physics: no sim_error")
         if diverged:
             physics.append(diverged)
-        for j, g in enumerate(_track_tests(track, run[track], baseline["tracks"][track], per_test)):
+        for j, g in enumerate(track_tests(track, run[track], baseline["tracks"][track], per_test)):
             lines.append(("FAIL " if g.failed else "pass ") + g.reason)
             if g.failed:
                 ranked.append((j, i, g.reason))

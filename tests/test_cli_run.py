@@ -75,7 +75,7 @@ def test_short_run_writes_run_directory_and_table4(tmp_path, tiny_suite, monkeyp
         assert col in att.columns
     assert len(eps) == 1 and eps.n_objects.iloc[0] == 2
     assert eps.attempts.iloc[0] == att.outcome.isin(["success", "missed", "slipped", "dropped", "unreachable",
-                                                     "collision", "detector_error"]).sum()
+                                                     "collision", "ik_failure", "detector_error"]).sum()
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["detector"] == "my_detector:TopDownCentre" and manifest["suite"]["name"] == "tiny"
     csv = (out / "table4.csv").read_text()

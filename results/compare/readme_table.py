@@ -2,7 +2,8 @@
 
     python results/compare/readme_table.py
 
-Reads ``results/compare/table4/<detector>/table4.csv`` (the Total rows of each track) and
+Reads ``results/compare/table4/<detector>/table4.csv`` (the Total rows of each track; the
+interval is the episode-bootstrap 95 % interval of the success rate) and
 ``results/compare/ap/<detector>.json`` (GraspNet AP on the test split), one row per detector.
 """
 
@@ -25,14 +26,16 @@ def _closed_loop(det: str) -> dict[str, str]:
     t = pd.read_csv(csv)
     out = {"trials": ""}
     for track in TRACKS:
-        row = t[(t["track"] == track) & (t["scene"].astype(str) == "Total")]
+        total = (t["scene"].astype(str) == "Total") & (t["material"].fillna("") == "" if "material" in t else True)
+        row = t[(t["track"] == track) & total]
         if row.empty:
             continue
         r = row.iloc[0]
         out["trials"] = str(int(r["episodes"]) // 7)
         rate = "—" if pd.isna(r["success_rate"]) else f"{100 * r['success_rate']:.1f} %"
+        lo, hi = (r["episode_ci_low"], r["episode_ci_high"]) if "episode_ci_low" in r else (r["ci_low"], r["ci_high"])
         out[f"{track}_success"] = (f"{rate} ({int(r['successes'])}/{int(r['attempts'])}, "
-                                   f"CI {100 * r['ci_low']:.0f}–{100 * r['ci_high']:.0f})")
+                                   f"CI {100 * lo:.0f}–{100 * hi:.0f})")
         out[f"{track}_completion"] = f"{100 * r['completion_rate']:.1f} %"
         out[f"{track}_declutter"] = f"{100 * r['declutter_rate']:.1f} %"
     return out

@@ -114,11 +114,17 @@ class AntipodalDetector(Detector):
         self.geometry = geometry
         self.width_margin = 0.002
         self.fingertip_clearance = 0.008
-        self.reset(seed)
+        self.seed = seed
+        self.reset(0)
 
     def reset(self, seed: int) -> None:
-        """Re-seed the point sampler (one stream per episode)."""
-        self._rng = np.random.default_rng(seed)
+        """Re-seed the point sampler with the episode's seed (one stream per episode).
+
+        A nonzero ``seed`` option is mixed in, so ``antipodal[seed=K]`` plays the same episodes
+        with another sampling stream (two seeds of one detector pair in ``simbench compare``);
+        the default 0 is the episode's seed alone.
+        """
+        self._rng = np.random.default_rng(seed if self.seed == 0 else (seed, self.seed))
 
     # ------------------------------------------------------------------ pipeline
     def detect(self, obs: Observation) -> GraspSet:
