@@ -130,7 +130,8 @@ class EpisodeRecord:
     by a grasp of this episode (>= successes when an attempt carried two), ``pushed_in`` (it
     reached the bin without being grasped), ``lost`` (knocked or dropped out of play), or
     still on the table. ``cleared`` holds exactly when every object was placed
-    (``placed == n_objects``); pushed-in and lost objects never count toward it."""
+    (``placed == n_objects``) and the physics did not diverge; pushed-in and lost objects
+    never count toward it."""
 
     track: str
     scene: int
@@ -156,8 +157,10 @@ class EpisodeRecord:
         if self.placed + self.pushed_in + self.lost > self.n_objects:
             raise ValueError(f"placed {self.placed} + pushed_in {self.pushed_in} + lost {self.lost} "
                              f"exceed n_objects {self.n_objects}")
-        if bool(self.cleared) != (self.placed == self.n_objects):
-            raise ValueError(f"cleared={self.cleared} contradicts placed {self.placed} of {self.n_objects}")
+        # A diverged episode is never cleared, whatever its bookkeeping says.
+        if bool(self.cleared) != (self.placed == self.n_objects and self.end_reason != "sim_error"):
+            raise ValueError(f"cleared={self.cleared} contradicts placed {self.placed} of {self.n_objects} "
+                             f"(end {self.end_reason})")
 
 
 def _schema(cls: type) -> dict[str, str]:

@@ -110,7 +110,8 @@ def _episode(track: str, trial: int, outcomes: list[str], n_objects: int = 2, lo
         end_reason = ("cleared" if ok == n_objects else last if last in ("no_grasp", "sim_error")
                       else "emptied" if ok + lost == n_objects else "max_attempts")
     record = EpisodeRecord(track=track, scene=1 + trial // 2, trial=trial % 2, seed=seed, n_objects=n_objects,
-                           attempts=len(counted), successes=ok, cleared=ok == n_objects, lost=lost,
+                           attempts=len(counted), successes=ok,
+                           cleared=ok == n_objects and end_reason != "sim_error", lost=lost,
                            end_reason=end_reason, placed=ok)
     return record, rows
 

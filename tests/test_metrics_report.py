@@ -78,7 +78,7 @@ def test_record_validation() -> None:
     assert OUTCOMES == ("success", "missed", "slipped", "dropped", "unreachable", "collision",
                         "ik_failure", "no_grasp", "detector_error", "sim_error")
     # Strict completion: cleared exactly when every object was placed by a grasp.
-    with pytest.raises(ValueError, match="cleared=True contradicts placed 4 of 5"):
+    with pytest.raises(ValueError, match="cleared=True contradicts placed 4 of 5 "):
         EpisodeRecord("general", 0, 0, 0, 5, 5, 4, True, 0, "cleared", pushed_in=1)
     with pytest.raises(ValueError, match="exceed n_objects"):
         EpisodeRecord("general", 0, 0, 0, 3, 3, 2, False, 1, "emptied", pushed_in=1)
