@@ -272,3 +272,34 @@ def test_judge_outcomes() -> None:
     two = _result(in_hand_closed=(0, 1), in_hand_lifted=(0, 1), in_hand_at_bin=(0, 1))
     v = judge_attempt(two, none, np.array([False, True]))
     assert v.outcome == "success" and v.target == 1 and v.n_lifted == 2 and v.placed == (1,)
+
+
+def test_pads_take_the_gripped_objects_friction(rig) -> None:
+    """While a pad touches an object, its sliding friction is that object's pad-object value;
+    the next attempt starts from the model's pad value again (episodes stay order-free)."""
+    model, data, ex, _ = rig
+    pads = ex.ids.pad_geoms
+    default = model.geom_friction[pads, 0].copy()
+    per_object = np.linspace(0.55, 0.95, len(NAMES))
+    target = NAMES.index("box")
+    seen: list[np.ndarray] = []
+    original = ex.gripper.update_pad_friction
+
+    def spy(d: mujoco.MjData) -> None:
+        original(d)
+        if ex.gripper.objects_in_hand(d) == (target,):
+            seen.append(model.geom_friction[pads, 0].copy())
+
+    ex.gripper.set_object_pad_friction(per_object)
+    ex.gripper.update_pad_friction = spy
+    try:
+        _, result, verdict, _ = _attempt(rig, _grasp("box"), width=0.06)
+        assert verdict.outcome == "success"
+        assert seen and np.allclose(np.array(seen[1:]), per_object[target])  # after the first period
+        _reset(model, data, ex)
+        ex.execute(data, _grasp("box") @ pose_matrix(np.eye(3), np.array([0.0, 0.0, -0.3])), 0.06)
+        assert np.allclose(model.geom_friction[pads, 0], default)  # reset, then touched no object
+    finally:
+        ex.gripper.update_pad_friction = original
+        ex.gripper.set_object_pad_friction(None)
+    assert np.allclose(model.geom_friction[pads, 0], default)
