@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from simbench.gate import TESTS_PER_TRACK, track_tests
-from simbench.metrics import wilson_interval
+from simbench.metrics import TRACK_ORDER, wilson_interval
 from simbench.records import read_episodes
 
 KEYS = ("successes", "attempts", "cleared", "placed", "n_objects")
@@ -46,7 +46,8 @@ def load(dirs: list[Path]) -> dict[str, np.ndarray]:
     keep = [all(len(v[i]) == full for v in per_track.values()) for i in range(len(dirs))]
     if not all(keep):
         print("left out (incomplete): " + " ".join(str(d) for d, k in zip(dirs, keep) if not k), file=sys.stderr)
-    return {t: np.stack([a for a, k in zip(v, keep) if k]) for t, v in per_track.items()}
+    order = sorted(per_track, key=lambda t: TRACK_ORDER.index(t) if t in TRACK_ORDER else len(TRACK_ORDER))
+    return {t: np.stack([a for a, k in zip(per_track[t], keep) if k]) for t in order}
 
 
 def counts(ep: np.ndarray) -> dict[str, int]:
@@ -99,7 +100,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     rates = {t: counts(a)["successes"] / counts(a)["attempts"] for t, a in data.items()}
     print(f"{n} runs; pooled success rate " + ", ".join(f"{t} {r:.3f}" for t, r in rates.items()))
-    print(f"attempts per run (mean): " + ", ".join(
+    print("attempts per run (mean): " + ", ".join(
         f"{t} {a[..., 1].sum() / n:.1f}" for t, a in data.items()))
     print()
     print("| m (trials = 2m) | A/A draws | A/A false alarms | rate (95 % Wilson) | "

@@ -18,7 +18,6 @@ b = cleared by A only, c = cleared by B only, p = two-sided binomial(b; b + c, 1
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import zlib
@@ -30,6 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
+from simbench.gate import suite_digest
 from simbench.metrics import TRACK_ORDER
 from simbench.records import read_episodes
 
@@ -89,13 +89,6 @@ class Comparison:
         return 1 - self.alpha
 
 
-def _digest(obj: Any) -> str | None:
-    # The same digest as simbench.gate's suite_config_hash, so the two tools agree.
-    if obj is None:
-        return None
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
 def _load(run_dir: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     if not (run_dir / "attempts.parquet").is_file() or not (run_dir / "episodes.parquet").is_file():
         raise CompareError(f"{run_dir} is not a run directory (no attempts.parquet / episodes.parquet)")
@@ -123,7 +116,7 @@ def pair_runs(dir_a: Path, dir_b: Path) -> PairedRuns:
     suite_a, suite_b = man_a.get("suite", {}).get("name"), man_b.get("suite", {}).get("name")
     if suite_a != suite_b:
         raise CompareError(f"runs do not pair: suite {suite_a!r} vs {suite_b!r}")
-    dig_a, dig_b = (_digest(m.get("config", {}).get("hashed", {}).get("suite")) for m in (man_a, man_b))
+    dig_a, dig_b = suite_digest(man_a), suite_digest(man_b)
     if dig_a != dig_b:
         raise CompareError(f"runs do not pair: suite {suite_a!r} configuration differs (digest {dig_a} vs {dig_b})")
     cols = KEY + COUNTS

@@ -55,6 +55,7 @@ __all__ = [
     "attempts_rate_gate",
     "check_run",
     "load_baseline",
+    "suite_digest",
     "track_counts",
     "track_tests",
     "write_baseline",
@@ -107,10 +108,8 @@ def track_counts(attempts: Any, episodes: Any) -> dict[str, dict[str, int]]:
 
 
 def _run_info(manifest: dict[str, Any]) -> dict[str, Any]:
-    config = manifest.get("config", {})
-    hashed = config.get("hashed", {})
     return {"detector": manifest.get("detector"), "suite": manifest.get("suite", {}).get("name"),
-            "suite_config_hash": _digest(hashed.get("suite")), "tracks": manifest.get("tracks"),
+            "suite_config_hash": suite_digest(manifest), "tracks": manifest.get("tracks"),
             "scenes": manifest.get("scenes"), "trials": manifest.get("trials"), "seed": manifest.get("seed"),
             "config_hash": manifest.get("config_hash"), "git_revision": manifest.get("git_revision")}
 
@@ -121,10 +120,13 @@ def _same_but_seed(manifest: dict[str, Any]) -> str:
     return json.dumps(hashed, sort_keys=True, default=str)
 
 
-def _digest(obj: Any) -> str | None:
-    if obj is None:
+def suite_digest(manifest: dict[str, Any]) -> str | None:
+    """16-hex SHA-256 of a run's resolved suite configuration (None when the manifest lacks it):
+    two runs with equal digests played the same world, objects, noise and protocol."""
+    suite = manifest.get("config", {}).get("hashed", {}).get("suite")
+    if suite is None:
         return None
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return hashlib.sha256(json.dumps(suite, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def write_baseline(run_dirs: Path | list[Path], out_file: Path) -> dict[str, Any]:
