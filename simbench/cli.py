@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import re
 import sys
@@ -171,17 +172,22 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """Table 4 from saved runs (several side by side)."""
     from simbench.records import read_attempts, read_episodes
-    from simbench.report import render_comparison, render_report
+    from simbench.report import PRIVILEGED_LABEL, render_comparison, render_report
 
-    runs = {}
+    runs, privileged = {}, {}
     for d in args.runs:
         path = Path(d)
         if not (path / "attempts.parquet").is_file() or not (path / "episodes.parquet").is_file():
             raise UsageError(f"{path} is not a run directory (no attempts.parquet / episodes.parquet)")
-        runs[path.name] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
+        manifest = json.loads((path / "manifest.json").read_text()) if (path / "manifest.json").is_file() else {}
+        privileged[path.name] = bool(manifest.get("detector_info", {}).get("needs_privileged", False))
+        label = path.name + (" (privileged)" if privileged[path.name] and len(args.runs) > 1 else "")
+        runs[label] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
     if len(runs) == 1:
         (att, eps), = runs.values()
-        print(render_report(att, eps, args.format, title=f"simbench — {next(iter(runs))}"))
+        name = Path(args.runs[0]).name
+        title = f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "")
+        print(render_report(att, eps, args.format, title=title))
     else:
         print(render_comparison(runs, args.format))
     return 0

@@ -270,3 +270,22 @@ def test_breakdowns_count_outcomes_materials_and_hits() -> None:
     # A track of one material gets no material table.
     one = att[att.material != "glossy"]
     assert material_table(one).empty
+
+
+def test_report_command_labels_a_privileged_run(tmp_path, paper, capsys) -> None:
+    import json
+
+    from simbench.cli import main
+
+    for name, privileged in (("oracle-run", True), ("plain-run", False)):
+        d = tmp_path / name
+        d.mkdir()
+        write_parquet(paper[0], d / "attempts.parquet")
+        write_parquet(paper[1], d / "episodes.parquet")
+        (d / "manifest.json").write_text(json.dumps({"detector_info": {"needs_privileged": privileged}}))
+    assert main(["report", str(tmp_path / "oracle-run")]) == 0
+    assert capsys.readouterr().out.startswith("# simbench — oracle-run (privileged: it sees the true object")
+    assert main(["report", str(tmp_path / "plain-run")]) == 0
+    assert "privileged" not in capsys.readouterr().out.splitlines()[0]
+    assert main(["report", str(tmp_path / "oracle-run"), str(tmp_path / "plain-run")]) == 0
+    assert "oracle-run (privileged)" in capsys.readouterr().out
