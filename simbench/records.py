@@ -69,7 +69,7 @@ end with objects still on the table."""
 
 ROBOT_PARTS: tuple[str, ...] = ("fingertip", "pad", "finger", "gripper", "camera", "arm")
 """``hit_part`` values: the robot part of the first contact in a blocked motion."""
-HIT_THINGS: tuple[str, ...] = ("table", "bin", "target", "object", "floor", "robot")
+HIT_THINGS: tuple[str, ...] = ("table", "bin", "target", "object", "floor")
 """``hit_thing`` values: what that part touched (``target`` = the object the grasp aimed at)."""
 
 COUNTED_OUTCOMES: frozenset[str] = frozenset(OUTCOMES) - {"no_grasp", "sim_error"}

@@ -11,7 +11,7 @@ the scene in the blocked motion. Robot parts (:data:`simbench.records.ROBOT_PART
 - ``arm``: a Panda link.
 
 Things: ``table``, ``bin``, ``floor``, ``object`` (with its index; the episode tells the
-grasp's target from the others) and ``robot``.
+grasp's target from the others). Contacts of the robot with itself are not hits.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ FINGERTIP_BAND = 0.005  # m: contacts this close to the fingertip plane are "fin
 
 _PARTS = ("", "fingertip", "pad", "finger", "gripper", "camera", "arm")
 _PAD, _FINGER, _GRIPPER, _CAMERA, _ARM = 2, 3, 4, 5, 6
-_THINGS = ("", "table", "bin", "floor", "object", "robot")
-_TABLE, _BIN, _FLOOR, _OBJECT, _ROBOT = 1, 2, 3, 4, 5
+_THINGS = ("", "table", "bin", "floor", "object")
+_TABLE, _BIN, _FLOOR, _OBJECT = 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -65,8 +65,8 @@ class ContactClassifier:
         for g in range(model.ngeom):
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
             if part[g]:
-                thing[g] = _ROBOT
-            elif self.geom_object[g] >= 0:
+                continue  # the robot itself: first_hit never reports it as the thing hit
+            if self.geom_object[g] >= 0:
                 thing[g] = _OBJECT
             elif name == "table":
                 thing[g] = _TABLE
