@@ -26,7 +26,9 @@ def _closed_loop(det: str) -> dict[str, str]:
     t = pd.read_csv(csv)
     out = {"trials": ""}
     for track in TRACKS:
-        total = (t["scene"].astype(str) == "Total") & (t["material"].fillna("") == "" if "material" in t else True)
+        total = t["scene"].astype(str) == "Total"
+        if "material" in t:  # per-material Total rows follow the track's own Total row
+            total &= t["material"].astype(object).fillna("") == ""
         row = t[(t["track"] == track) & total]
         if row.empty:
             continue
