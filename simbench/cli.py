@@ -340,11 +340,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_a", metavar="RUN_A", help="run directory A (the reference)")
     p.add_argument("run_b", metavar="RUN_B", help="run directory B (the candidate)")
     p.add_argument("--fail-if-worse", action="store_true",
-                   help="exit 1 when on any track B is significantly worse than A (an interval below 0, "
-                        "or McNemar p < alpha with fewer B-only clears)")
+                   help="exit 1 when on any track B is significantly worse than A: a rate's one-sided "
+                        "paired-bootstrap bound, or McNemar with fewer B-only clears, at alpha / (4 x tracks) "
+                        "(Bonferroni: an unchanged detector fails with chance <= alpha)")
     p.add_argument("--alpha", type=float, default=0.05,
-                   help="intervals are at level 1 - alpha, McNemar at alpha; per test, not split over tracks "
-                        "(default 0.05)")
+                   help="printed intervals are at level 1 - alpha; --fail-if-worse splits alpha over its "
+                        "tests (default 0.05)")
     p.add_argument("--resamples", type=_positive_int, default=2000, help="bootstrap resamples (default 2000)")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="bootstrap seed (default 0)")
     p.set_defaults(func=cmd_compare)

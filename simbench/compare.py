@@ -64,6 +64,7 @@ class Diff:
     diff: float  # b - a
     lo: float
     hi: float
+    gate_hi: float = math.nan  # one-sided upper bound at alpha / (4 x tracks), for --fail-if-worse
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,12 @@ class Comparison:
     @property
     def level(self) -> float:
         return 1 - self.alpha
+
+    @property
+    def test_alpha(self) -> float:
+        """Per-test level of ``--fail-if-worse``: alpha over 4 tests (3 rates + McNemar) per
+        track (Bonferroni), so an unchanged detector fails the gate with chance <= alpha."""
+        return self.alpha / (4 * max(1, len(self.tracks)))
 
 
 def _load(run_dir: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
@@ -138,13 +145,19 @@ def _rate(num: np.ndarray, den: np.ndarray) -> float:
     return float(_ratio(np.asarray(num.sum()), np.asarray(den.sum())))
 
 
+def _resampled_diffs(num_a: np.ndarray, den_a: np.ndarray, num_b: np.ndarray, den_b: np.ndarray,
+                     idx: np.ndarray) -> np.ndarray:
+    """sum(num_b[i])/sum(den_b[i]) - sum(num_a[i])/sum(den_a[i]) for each row i of ``idx``
+    (R resamples x E episode indices); resamples where a denominator is 0 are dropped."""
+    d = _ratio(num_b[idx].sum(1), den_b[idx].sum(1)) - _ratio(num_a[idx].sum(1), den_a[idx].sum(1))
+    return d[~np.isnan(d)]
+
+
 def paired_bootstrap(num_a: np.ndarray, den_a: np.ndarray, num_b: np.ndarray, den_b: np.ndarray,
                      idx: np.ndarray, level: float) -> tuple[float, float]:
-    """Percentile interval at ``level`` of sum(num_b[i])/sum(den_b[i]) - sum(num_a[i])/sum(den_a[i])
-    over the rows i of ``idx`` (R resamples x E episode indices); resamples where either side's
-    denominator is 0 are dropped (NaN, NaN when all are)."""
-    d = _ratio(num_b[idx].sum(1), den_b[idx].sum(1)) - _ratio(num_a[idx].sum(1), den_a[idx].sum(1))
-    d = d[~np.isnan(d)]
+    """Percentile interval at ``level`` of the resampled differences (:func:`_resampled_diffs`);
+    NaN, NaN when no resample has both denominators."""
+    d = _resampled_diffs(num_a, den_a, num_b, den_b, idx)
     if d.size == 0:
         return math.nan, math.nan
     lo, hi = np.quantile(d, [(1 - level) / 2, (1 + level) / 2])
@@ -179,7 +192,9 @@ def compare_runs(dir_a: Path, dir_b: Path, alpha: float = 0.05, resamples: int =
                        np.ones(n) if den is None else rows[f"{den}_{s}"].to_numpy(dtype=float)) for s in "ab"}
             ra, rb = (_rate(*arr[s]) for s in "ab")
             lo, hi = paired_bootstrap(*arr["a"], *arr["b"], idx, 1 - alpha)
-            rates[name] = Diff(ra, rb, rb - ra, lo, hi)
+            d = _resampled_diffs(*arr["a"], *arr["b"], idx)
+            gate_hi = float(np.quantile(d, 1 - alpha / (4 * len(tracks)))) if d.size else math.nan
+            rates[name] = Diff(ra, rb, rb - ra, lo, hi, gate_hi)
         ca, cb = rows["cleared_a"].to_numpy(bool), rows["cleared_b"].to_numpy(bool)
         b, c = int((ca & ~cb).sum()), int((cb & ~ca).sum())
         out.append(TrackComparison(str(track), n, rates, b, c, mcnemar_exact(b, c)))
@@ -187,15 +202,16 @@ def compare_runs(dir_a: Path, dir_b: Path, alpha: float = 0.05, resamples: int =
 
 
 def worse_reasons(comp: Comparison) -> list[str]:
-    """Why B is significantly worse than A: an interval wholly below 0, or McNemar p < alpha
-    with fewer B-only than A-only clears (empty when it is not)."""
-    alpha = comp.alpha  # kept as given: 1 - (1 - alpha) is not alpha in floating point
+    """Why B is significantly worse than A (empty when it is not): per track and rate, the
+    one-sided upper bound of B - A at :attr:`Comparison.test_alpha` below 0, or McNemar
+    p < test_alpha with fewer B-only than A-only clears."""
+    alpha = comp.test_alpha
     reasons = []
     for t in comp.tracks:
         for name, d in t.rates.items():
-            if d.hi < 0:  # NaN compares False: a rate over nothing is no evidence
-                reasons.append(f"{t.track}: {name} rate B - A {d.diff:+.3f}, {_pct(comp.level)} interval "
-                               f"[{d.lo:+.3f}, {d.hi:+.3f}] below 0")
+            if d.gate_hi < 0:  # NaN compares False: a rate over nothing is no evidence
+                reasons.append(f"{t.track}: {name} rate B - A {d.diff:+.3f}, one-sided upper bound "
+                               f"{d.gate_hi:+.3f} < 0 at alpha {alpha:.3g}")
         if t.p < alpha and t.c < t.b:
             reasons.append(f"{t.track}: cleared by A only {t.b}, by B only {t.c} (McNemar p {t.p:.3g} < {alpha:g})")
     return reasons
