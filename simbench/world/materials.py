@@ -26,15 +26,18 @@ the element-wise maximum). Ranges are dry-contact ballparks: glass 0.6-0.9, hard
 The gripper pads are a silicone-like elastomer, and what they grip with depends on what
 they touch: :data:`PAD_FRICTION` gives the pad-object sliding coefficient per substance,
 which the executor puts on the pads while they touch that object (the pads have contact
-priority, so their value is the one MuJoCo uses). Handbook tables give dry rubber on hard
-solids a static coefficient of 1 or more (CRC Handbook of Chemistry and Physics, "rubber on
-solids 1-4"; GraspIt!'s material table, Miller & Allen 2004, uses 1.0 static / 0.9 kinetic
-for rubber on glass, metal, wood and plastic). MuJoCo has one coefficient, and a grasp slips
-in the sliding regime, so the values below are kinetic and sit at the low end of that range
-for smooth, hard, non-porous surfaces (glass, glaze, polished metal, smooth clear plastics:
-0.6-0.7; waxy polyolefins PP/HDPE 0.6 for their low surface energy) and higher for rough or
-fibrous ones (painted metal, ABS 0.8; unglazed ceramic, wood 0.9; cardboard 1.0). They are
-ballparks within published ranges, not measurements of a 2F-85 pad.
+priority, so their value is the one MuJoCo uses). Sources and judgement, plainly: handbook
+tables give dry, clean rubber on hard solids a static coefficient of 1 or more (CRC Handbook
+of Chemistry and Physics, "rubber on solids 1-4"; GraspIt!'s material table, Miller & Allen
+2004, uses 1.0 static / 0.9 kinetic for rubber on glass, metal, wood and plastic alike), and
+thin films of dust or moisture lower rubber friction most on smooth, hard surfaces. MuJoCo
+has one coefficient and a grasp slips in the sliding regime, so the values below are
+kinetic, below the clean-surface handbook values, and ranked by surface: smooth, hard,
+non-porous surfaces lowest (glass, glaze, polished metal, smooth clear plastics: 0.6-0.7;
+waxy polyolefins PP/HDPE 0.6 for their low surface energy), rough or fibrous ones higher
+(painted metal, ABS 0.8; unglazed ceramic, wood 0.9; cardboard 1.0). They are judgement
+values within those ranges, not measurements of a 2F-85 pad, and closed-loop glass success
+is sensitive to them (the README's comparison says by how much).
 """
 
 from __future__ import annotations
