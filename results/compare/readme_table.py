@@ -51,8 +51,8 @@ def _ap(det: str) -> dict[str, str]:
 
 
 def main() -> None:
-    cols = ["detector", "trials", "transparent success (succ./att., 95 % CI)", "compl.", "declutter",
-            "AP", "general success (succ./att., 95 % CI)", "compl.", "declutter", "AP"]
+    cols = ["detector", "trials", "transparent success (succ./att., episode 95 % CI)", "compl.", "declutter",
+            "AP", "general success (succ./att., episode 95 % CI)", "compl.", "declutter", "AP"]
     print("| " + " | ".join(cols) + " |")
     print("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
     for det in ORDER:
