@@ -26,7 +26,7 @@ from simbench.world import robot
 FINGERTIP_BAND = 0.005  # m: contacts this close to the fingertip plane are "fingertip"
 
 _PARTS = ("", "fingertip", "pad", "finger", "gripper", "camera", "arm")
-_PAD, _FINGER, _GRIPPER, _CAMERA, _ARM = 2, 3, 4, 5, 6
+_FINGERTIP, _PAD, _FINGER, _GRIPPER, _CAMERA, _ARM = 1, 2, 3, 4, 5, 6
 _THINGS = ("", "table", "bin", "floor", "object")
 _TABLE, _BIN, _FLOOR, _OBJECT = 1, 2, 3, 4
 
@@ -95,6 +95,6 @@ class ContactClassifier:
             approach = data.site_xmat[self.tcp_site].reshape(3, 3)[:, 2]
             along = float(np.dot(data.contact.pos[k] - tcp, approach))
             if along > robot.FINGERTIP_OFFSET - robot.TCP_OFFSET - FINGERTIP_BAND:
-                code = 1  # fingertip
+                code = _FINGERTIP
         obj = int(self.geom_object[other])
         return Hit(part=_PARTS[code], thing=_THINGS[int(self.thing[other])], object=obj)
