@@ -1,7 +1,7 @@
 """The README's plug-in example (kept identical; tests/test_cli_run.py runs it)."""
 import numpy as np
-from simbench.detectors.base import Detector, Observation
-from simbench.grasps import GraspSet
+from simbench.api.detector import Detector, Observation
+from simbench.api.grasps import GraspSet
 
 
 class TopDownCentre(Detector):

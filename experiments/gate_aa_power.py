@@ -8,7 +8,7 @@ emulated by pooling m of those runs: every episode of the suite is a function of
 trial, seed), so m two-trial runs of other seeds are distributed exactly as one 2m-trial run.
 
 - **A/A**: such a pooled "run" against the baseline pooled from all the *other* seeds, through
-  the gate's own tests (`simbench.gate.track_tests`, alpha / (4 x tracks) each). m = 1 uses
+  the gate's own tests (`simbench.evaluation.gate.track_tests`, alpha / (4 x tracks) each). m = 1 uses
   each seed once (leave-one-out); larger m draws random m-subsets (`--draws`, seeded).
 - **Power**: the same draws with a drop of d points injected on one track: every success of
   that track turns into a failure with probability d / p (p = the baseline's success rate),
@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from simbench.gate import TESTS_PER_TRACK, track_tests
-from simbench.metrics import TRACK_ORDER, wilson_interval
-from simbench.records import read_episodes
+from simbench.evaluation.gate import TESTS_PER_TRACK, track_tests
+from simbench.evaluation.metrics import TRACK_ORDER, wilson_interval
+from simbench.api.records import read_episodes
 
 KEYS = ("successes", "attempts", "cleared", "placed", "n_objects")
 

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from simbench.detectors import get_detector
-from simbench.detectors.antipodal import AntipodalDetector, estimate_table_height
-from simbench.detectors.base import Observation
-from simbench.grasps import grasp_to_tcp
-from simbench.gripper_model import (
+from simbench.api import get_detector
+from simbench.detectors.antipodal import AntipodalDetector
+from simbench.geometry.pointcloud import estimate_table_height
+from simbench.api.detector import Observation
+from simbench.api.grasps import grasp_to_tcp
+from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     collision_free,
     enclosing_widths,
@@ -187,7 +188,7 @@ def test_enclosing_widths_measure_the_points_between_the_pads() -> None:
 # --------------------------------------------------------------------------- antipodal
 def test_table_height_estimate(three_objects) -> None:
     obs, _, _ = three_objects
-    from simbench.sensing.pointcloud import depth_to_valid_points
+    from simbench.geometry.pointcloud import depth_to_valid_points
     P = depth_to_valid_points(obs.depth, obs.K) @ obs.world_T_cam[:3, :3].T + obs.world_T_cam[:3, 3]
     assert abs(estimate_table_height(P[:, 2])) < 1e-3
     noisy = P[:, 2] + np.random.default_rng(0).normal(0, 0.002, len(P)) + 0.01
@@ -241,7 +242,7 @@ def test_antipodal_blind_on_missing_depth(three_objects) -> None:
 
 def test_pixel_normals_match_sensing(three_objects) -> None:
     from simbench.detectors.antipodal import pixel_normals
-    from simbench.sensing.pointcloud import normals_from_depth
+    from simbench.geometry.pointcloud import normals_from_depth
     obs, _, _ = three_objects
     d = obs.depth.astype(np.float64)
     rng = np.random.default_rng(1)
@@ -255,7 +256,7 @@ def test_detectors_do_not_import_mujoco() -> None:
     import sys
     # Every built-in detector module that exists (registry._BUILTIN_MODULES skips the others).
     code = ("import sys, importlib.util\n"
-            "from simbench.detectors.registry import _BUILTIN_MODULES\n"
+            "from simbench.api.registry import _BUILTIN_MODULES\n"
             "for m in _BUILTIN_MODULES:\n"
             "    if importlib.util.find_spec(m) is not None:\n"
             "        importlib.import_module(m)\n"

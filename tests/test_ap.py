@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 import simbench  # noqa: F401
-from simbench.dataset.ap import (
+from simbench.evaluation.ap import (
     evaluate_dataset,
     evaluate_grasps,
     format_table,
@@ -20,7 +20,7 @@ from simbench.dataset.ap import (
 from simbench.dataset.generate import GenerateConfig, generate
 from simbench.dataset.labels import LabelParams
 from simbench.dataset.protocol import SceneGeometry
-from simbench.grasps import GraspSet
+from simbench.api.grasps import GraspSet
 
 TINY = LabelParams(voxel=0.025, n_views=12, n_angles=6)
 

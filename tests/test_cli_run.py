@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from simbench.cli import main
-from simbench.detectors.base import Detector
-from simbench.grasps import GraspSet
+from simbench.api.detector import Detector
+from simbench.api.grasps import GraspSet
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 TINY_SUITE = """
@@ -141,7 +141,7 @@ class AirGrasp(Detector):
 
 
 def test_vgn_preset_stops_after_two_consecutive_failures(tmp_path):
-    from simbench.config import load_suite
+    from simbench.world.suite import load_suite
 
     suite = load_suite("vgn_pile")
     assert suite.protocol.consecutive_failures == 2 and suite.track("general").objects == (5,)

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from simbench.cli import main
-from simbench.compare import CompareError, compare_runs, mcnemar_exact, pair_runs, paired_bootstrap
-from simbench.records import AttemptRecord, EpisodeRecord, attempts_frame, episodes_frame, write_parquet
+from simbench.evaluation.compare import CompareError, compare_runs, mcnemar_exact, pair_runs, paired_bootstrap
+from simbench.api.records import AttemptRecord, EpisodeRecord, attempts_frame, episodes_frame, write_parquet
 
 SUITE = {"name": "ci", "tracks": {"general": {"objects": [4, 6]}, "transparent": {"objects": [4]}}}
 

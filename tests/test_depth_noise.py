@@ -19,7 +19,7 @@ from simbench.sensing import (
 from simbench.sensing.depth_stats import interior_mask
 from simbench.sensing.noise_opaque import apply_d435, stereo_shadow_mask
 from simbench.sensing.noise_transparent import transparent_depth
-from simbench.sensing.pointcloud import transform_points
+from simbench.geometry.pointcloud import transform_points
 
 try:
     from test_sensing import CAM_POS, KINDS, OBJECTS, build_scene

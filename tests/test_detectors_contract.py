@@ -9,7 +9,7 @@ from importlib.metadata import EntryPoint
 import numpy as np
 import pytest
 
-from simbench.detectors import (
+from simbench.api import (
     Detector,
     DetectorLike,
     Observation,
@@ -20,7 +20,7 @@ from simbench.detectors import (
     register,
     registry,
 )
-from simbench.grasps import GraspSet
+from simbench.api.grasps import GraspSet
 
 H, W = 4, 6
 
@@ -163,7 +163,7 @@ def test_real_registry_lists_without_error() -> None:
 
 
 def test_detector_spec_options() -> None:
-    from simbench.detectors.registry import UnknownDetectorError, parse_spec, split_specs
+    from simbench.api.registry import UnknownDetectorError, parse_spec, split_specs
 
     assert parse_spec("antipodal") == ("antipodal", {})
     assert parse_spec("ga_grasp[weights=runs/x/model.pt; per_seed=2; fast=True]") == (

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from simbench.config import BinConfig
+from simbench.world.suite import BinConfig
 from simbench.control.executor import (
     ExecutionResult,
     PickPlaceExecutor,
@@ -24,9 +24,9 @@ from simbench.control.motion import (
     SpeedLimits,
     translate_then_rotate,
 )
-from simbench.grasps import pose_matrix
+from simbench.api.grasps import pose_matrix
 from simbench.control.contacts import Hit
-from simbench.judge import in_bin, judge_attempt
+from simbench.harness.judge import in_bin, judge_attempt
 from simbench.world import robot
 
 BIN = BinConfig()  # centre (0.40, 0.42), inner 0.26 x 0.22 m, walls 0.10 m

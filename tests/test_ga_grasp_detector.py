@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from frames import fraction_on_objects, rendered_frame
-from simbench.detectors import get_detector
-from simbench.policies import MissingWeightsError, policy_path
+from simbench.api import get_detector
+from simbench.api.weights import MissingWeightsError, policy_path
 
 
 @pytest.fixture(scope="module")

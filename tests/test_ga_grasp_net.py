@@ -7,19 +7,19 @@ import time
 import pytest
 import torch
 
-from simbench.learning.ga_grasp_net import (
+from simbench.detectors.ga_grasp.net import (
     GAGraspConfig,
     GAGraspNet,
     farthest_point_sampling,
 )
-from simbench.learning.grasp_head import (
+from simbench.detectors.ga_grasp.head import (
     CylinderGroup,
     decode_grasps,
     fibonacci_views,
     viewpoint_to_matrix,
 )
-from simbench.learning.losses import ga_grasp_loss
-from simbench.learning.sparse_tensor import voxelize
+from simbench.detectors.ga_grasp.losses import ga_grasp_loss
+from simbench.nn.sparse_tensor import voxelize
 
 V, M, A, D = 60, 64, 12, 4
 

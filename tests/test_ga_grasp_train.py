@@ -12,12 +12,13 @@ import torch
 
 from simbench.cli import main
 from simbench.dataset.storage import read_view, view_labels
-from simbench.learning.data import GraspViewDataset, collate
-from simbench.learning.ga_grasp_net import GAGraspConfig
-from simbench.learning.grasp_head import fibonacci_views, viewpoint_to_matrix
-from simbench.learning.losses import ga_grasp_loss
-from simbench.learning.targets import SeedTargeter, bin_labels, build_example, spread_to_views
-from simbench.learning.train import batch_indices, view_pool
+from simbench.detectors.ga_grasp.data import GraspViewDataset, collate
+from simbench.detectors.ga_grasp.net import GAGraspConfig
+from simbench.detectors.ga_grasp.losses import ga_grasp_loss
+from simbench.detectors.ga_grasp.targets import SeedTargeter, build_example, spread_to_views
+from simbench.nn.grasp_bins import bin_labels, fibonacci_views, viewpoint_to_matrix
+from simbench.detectors.ga_grasp.train import view_pool
+from simbench.nn.training import batch_indices
 
 # Coarse labels keep generation at ~2 s on one core (docs/dataset.md: defaults cost minutes).
 GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",

@@ -23,8 +23,8 @@ from scipy.stats import binom, hypergeom
 
 from simbench.cli import main
 from simbench.detectors.antipodal import AntipodalDetector
-from simbench.detectors.base import Detector
-from simbench.gate import (
+from simbench.api.detector import Detector
+from simbench.evaluation.gate import (
     GateError,
     attempts_rate_drop_test,
     check_run,
@@ -32,9 +32,9 @@ from simbench.gate import (
     track_counts,
     write_baseline,
 )
-from simbench.grasps import GraspSet
-from simbench.metrics import one_sided_drop_test
-from simbench.records import (
+from simbench.api.grasps import GraspSet
+from simbench.evaluation.metrics import one_sided_drop_test
+from simbench.api.records import (
     AttemptRecord,
     EpisodeRecord,
     attempts_frame,

@@ -7,9 +7,9 @@ import mujoco
 import numpy as np
 
 from simbench.control.executor import PickPlaceExecutor
-from simbench.grasps import GraspSet, grasp_to_tcp
-from simbench.judge import in_bin, judge_attempt
-from simbench.config import BinConfig
+from simbench.api.grasps import GraspSet, grasp_to_tcp
+from simbench.harness.judge import in_bin, judge_attempt
+from simbench.world.suite import BinConfig
 from simbench.sensing.camera import RGBDCamera
 from simbench.world import robot
 from simbench.world.layout import reset_robot

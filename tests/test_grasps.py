@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simbench.grasps import (
+from simbench.api.grasps import (
     GRASP_COLUMNS,
     GraspSet,
     InvalidGraspError,

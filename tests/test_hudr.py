@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from frames import fraction_on_objects, rendered_frame
-from simbench.detectors import get_detector
-from simbench.detectors.base import Observation
-from simbench.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
-from simbench.hudr.planes import consistent_cluster, dbscan, ransac_plane
-from simbench.hudr.segmentation import segment
+from simbench.api import get_detector
+from simbench.api.detector import Observation
+from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
+from simbench.detectors.hudr.planes import consistent_cluster, dbscan, ransac_plane
+from simbench.detectors.hudr.segmentation import segment
 
 
 def _blind(obs: Observation) -> Observation:
@@ -142,5 +142,5 @@ def test_detector_empty_inputs() -> None:
 
 
 def test_hudr_does_not_import_mujoco() -> None:
-    code = "import sys, simbench.detectors.hudr; sys.exit(int('mujoco' in sys.modules))"
+    code = "import sys, simbench.detectors.hudr.detector; sys.exit(int('mujoco' in sys.modules))"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0

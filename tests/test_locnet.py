@@ -14,9 +14,9 @@ import pytest
 import torch
 from test_antipodal import BOX, K, camera_pose, placed, pose, render_depth
 
-from simbench.gripper_model import collision_free, points_between_fingers
-from simbench.locnet.search import SearchParams, feasible_grasp_search, heatmap_peaks
-from simbench.locnet.targets import (
+from simbench.geometry.gripper import collision_free, points_between_fingers
+from simbench.detectors.locnet.search import SearchParams, feasible_grasp_search, heatmap_peaks
+from simbench.detectors.locnet.targets import (
     block_normals,
     build_targets,
     class_kernel,
@@ -110,7 +110,7 @@ def test_multi_hot_and_build_targets() -> None:
 # ------------------------------------------------------------------------------ search
 def _box_scene() -> tuple[object, np.ndarray]:
     """A 6×6×8 cm box under the camera centre, and one top-down label on its top face."""
-    from simbench.detectors.base import Observation
+    from simbench.api.detector import Observation
 
     T = camera_pose()
     depth, _ = render_depth([placed(BOX, pose(0.0, 0.0, 0.04, 0.3))], T)
@@ -169,9 +169,9 @@ GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160",
 
 def test_train_resume_card_and_cli(tmp_path: Path) -> None:
     from simbench.cli import main
-    from simbench.detectors.locnet import load_locnet
-    from simbench.locnet.net import LocNetConfig
-    from simbench.locnet.train import LOG_FIELDS, train
+    from simbench.detectors.locnet.detector import load_locnet
+    from simbench.detectors.locnet.net import LocNetConfig
+    from simbench.detectors.locnet.train import LOG_FIELDS, train
 
     data = tmp_path / "ds"
     assert main([*GEN, "--out", str(data)]) == 0
@@ -202,14 +202,14 @@ def test_train_resume_card_and_cli(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------ shipped weights on real frames
 def test_detector_does_not_import_mujoco() -> None:
-    code = "import sys, simbench.detectors.locnet; sys.exit(int('mujoco' in sys.modules))"
+    code = "import sys, simbench.detectors.locnet.detector; sys.exit(int('mujoco' in sys.modules))"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
 def test_shipped_weights_on_rendered_frames() -> None:
     from frames import fraction_on_objects, rendered_frame
 
-    from simbench.detectors import get_detector
+    from simbench.api import get_detector
 
     det = get_detector("locnet")
     for track, least in (("general", 0.6), ("transparent", 0.0)):

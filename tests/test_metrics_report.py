@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from simbench.breakdown import hit_table, material_table, outcome_table
-from simbench.metrics import (
+from simbench.evaluation.breakdown import hit_table, material_table, outcome_table
+from simbench.evaluation.metrics import (
     cluster_bootstrap_interval,
     completion_rate,
     declutter_rate,
@@ -22,7 +22,7 @@ from simbench.metrics import (
     track_totals,
     wilson_interval,
 )
-from simbench.records import (
+from simbench.api.records import (
     ATTEMPT_SCHEMA,
     EPISODE_SCHEMA,
     OUTCOMES,
@@ -34,7 +34,7 @@ from simbench.records import (
     read_episodes,
     write_parquet,
 )
-from simbench.report import render_comparison, render_report
+from simbench.evaluation.report import render_comparison, render_report
 
 # Seed 000, Table 4: (objects, attempts) per scene; successes = objects (all cleared).
 PAPER = {

@@ -10,15 +10,15 @@ import pytest
 import torch
 
 from simbench.cli import main
-from simbench.detectors import get_detector
-from simbench.detectors.base import Observation
-from simbench.monodepth.evaluate import main as evaluate_main
-from simbench.monodepth.geometry import block_mean_depth, plane_prior, scale_intrinsics
-from simbench.monodepth.losses import depth_loss
-from simbench.monodepth.net import DepthNet, DepthNetConfig, normalise_inputs
-from simbench.monodepth.predict import load_depth_model, predict_depth
-from simbench.monodepth.train import train_step
-from simbench.policies import policy_path
+from simbench.api import get_detector
+from simbench.api.detector import Observation
+from simbench.detectors.monodepth.evaluate import main as evaluate_main
+from simbench.detectors.monodepth.geometry import block_mean_depth, plane_prior, scale_intrinsics
+from simbench.detectors.monodepth.losses import depth_loss
+from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig, normalise_inputs
+from simbench.detectors.monodepth.predict import load_depth_model, predict_depth
+from simbench.detectors.monodepth.train import train_step
+from simbench.api.weights import policy_path
 from tests.frames import fraction_on_objects, rendered_frame
 
 # Coarse labels and 160x120 views keep generation at a few seconds (as tests/test_ga_grasp_train.py).
@@ -166,7 +166,7 @@ def test_detector_grasps_from_rgb_only_land_on_objects(track: str) -> None:
     blind = Observation(rgb=obs.rgb, depth=np.zeros_like(obs.depth), K=obs.K, world_T_cam=obs.world_T_cam)
     grasps = det.detect(blind)
     grasps.validate()
-    # Measured with the shipped weights (python -m simbench.monodepth.measure): general 24
+    # Measured with the shipped weights (python -m experiments.monodepth_measure): general 24
     # grasps, 83 % on objects; transparent 8 grasps, 88 % (antipodal on the sensor: 34 / 55, 100 %).
     assert len(grasps) >= 5
     assert fraction_on_objects(grasps, obs) >= 0.7, fraction_on_objects(grasps, obs)

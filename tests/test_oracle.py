@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from simbench.detectors import get_detector
-from simbench.detectors.base import Observation, Privileged
-from simbench.detectors.oracle import OracleDetector
-from simbench.grasps import grasp_to_tcp
-from simbench.gripper_model import DEFAULT_GEOMETRY, collision_free
+from simbench.api import get_detector
+from simbench.api.detector import Observation, Privileged
+from simbench.detectors.oracle.detector import OracleDetector
+from simbench.api.grasps import grasp_to_tcp
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free
 
 H, W = 48, 64   # the oracle does not read images; small ones keep the test light
 K = np.array([[61.5, 0.0, 31.5], [0.0, 61.5, 23.5], [0.0, 0.0, 1.0]])

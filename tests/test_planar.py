@@ -1,4 +1,4 @@
-"""GG-CNN / GR-ConvNet (simbench/planar/): label → map conversion, decoding, training, detectors.
+"""GG-CNN / GR-ConvNet (simbench/detectors/planar/): label → map conversion, decoding, training, detectors.
 
 Synthetic cases use a camera 0.5 m above the table looking straight down (OpenCV axes),
 K with fx = fy = 615 at 640 × 480, like tests/test_antipodal.py. The shipped-weights tests
@@ -18,12 +18,12 @@ import pytest
 import torch
 
 from simbench.dataset.storage import atomic_json, write_view
-from simbench.grasps import GraspSet
-from simbench.planar.crops import centre_crop, depth_input, inpaint_depth
-from simbench.planar.data import PlanarViewDataset
-from simbench.planar.decode import decode_maps
-from simbench.planar.nets import NetConfig, build_net
-from simbench.planar.rectangles import WIDTH_SCALE_PX, planar_from_grasps, render_maps
+from simbench.api.grasps import GraspSet
+from simbench.detectors.planar.crops import centre_crop, depth_input, inpaint_depth
+from simbench.detectors.planar.data import PlanarViewDataset
+from simbench.detectors.planar.decode import decode_maps
+from simbench.detectors.planar.nets import NetConfig, build_net
+from simbench.detectors.planar.rectangles import WIDTH_SCALE_PX, planar_from_grasps, render_maps
 
 H, W = 480, 640
 FX = 615.0
@@ -178,8 +178,8 @@ def test_dataset_flip_keeps_angles(tmp_path: Path) -> None:
 
 
 def test_train_resume_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from simbench.planar.cli import add_train_command
-    from simbench.planar.train import LOG_FIELDS, train
+    from simbench.detectors.planar.cli import add_train_command
+    from simbench.detectors.planar.train import LOG_FIELDS, train
 
     data = tmp_path / "ds"
     _write_dataset(data)
@@ -209,7 +209,7 @@ def test_train_resume_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]
 
 # ------------------------------------------------------------ shipped weights on real frames
 def test_detectors_do_not_import_mujoco() -> None:
-    code = ("import sys, simbench.detectors.ggcnn, simbench.detectors.grconvnet; "
+    code = ("import sys, simbench.detectors.planar.ggcnn, simbench.detectors.planar.grconvnet; "
             "sys.exit(int('mujoco' in sys.modules))")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
@@ -218,7 +218,7 @@ def test_detectors_do_not_import_mujoco() -> None:
 def test_shipped_weights_on_rendered_frames(name: str) -> None:
     from frames import fraction_on_objects, rendered_frame
 
-    from simbench.detectors import get_detector
+    from simbench.api import get_detector
 
     det = get_detector(name)
     for track, least in (("general", 0.5), ("transparent", 0.0)):

@@ -23,8 +23,8 @@ from runner_helpers import (
 )
 
 from simbench.cli import main
-from simbench.records import AttemptRecord, EpisodeRecord
-from simbench.results_store import (
+from simbench.api.records import AttemptRecord, EpisodeRecord
+from simbench.runtime.store import (
     STORE_NAME,
     ResultsStore,
     StoredEpisode,

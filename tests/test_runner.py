@@ -23,7 +23,7 @@ from runner_helpers import (
     write_suite,
 )
 
-from simbench.runner import Scheduler, ray_available
+from simbench.runtime.scheduler import Scheduler, ray_available
 
 
 def test_scheduler_keeps_workers_on_their_scene():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from simbench.sensing.camera import Intrinsics, RGBDCamera, camera_pose_opencv
-from simbench.sensing.pointcloud import (
+from simbench.geometry.pointcloud import (
     depth_to_points,
     depth_to_valid_points,
     normals_from_depth,
@@ -229,7 +229,7 @@ def test_transform_points_roundtrip():
 
 
 def test_fill_holes_takes_the_nearest_rim_depth_and_stops_at_max_px():
-    from simbench.sensing.depth_holes import fill_holes
+    from simbench.geometry.depth_holes import fill_holes
 
     d = np.full((40, 40), 0.8, np.float32)  # table
     d[10:20, 10:20] = 0.5  # an object in front...
@@ -244,7 +244,7 @@ def test_fill_holes_takes_the_nearest_rim_depth_and_stops_at_max_px():
 
 
 def test_local_hole_share_reads_the_missing_share_around_each_projected_point():
-    from simbench.sensing.depth_holes import local_hole_share
+    from simbench.geometry.depth_holes import local_hole_share
 
     K = np.array([[100.0, 0, 50], [0, 100.0, 40], [0, 0, 1]])
     valid = np.ones((80, 100), bool)
@@ -259,7 +259,7 @@ def test_local_hole_share_reads_the_missing_share_around_each_projected_point():
 
 
 def test_fill_dense_holes_fills_blotchy_glass_but_not_a_thin_shadow():
-    from simbench.sensing.depth_holes import fill_dense_holes, fill_holes
+    from simbench.geometry.depth_holes import fill_dense_holes, fill_holes
 
     d = np.full((80, 80), 0.8, np.float32)  # table
     d[10:40, 10:40] = 0.5  # "glass" in front, most of it missing in blobs...

@@ -1,6 +1,6 @@
-"""Sparse conv (simbench.learning) vs dense torch conv3d on small random grids.
+"""Sparse conv (simbench.nn) vs dense torch conv3d on small random grids.
 
-Dense references use the convention documented in ``simbench.learning.sparse_conv``:
+Dense references use the convention documented in ``simbench.nn.sparse_conv``:
 offsets δ = j - p with p = (k - 1) // 2, i.e. dense padding p.
 """
 
@@ -12,7 +12,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from simbench.learning import (
+from simbench.nn import (
     SparseBatchNorm,
     SparseConv3d,
     SparseConvTranspose3d,

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from simbench.cli import main
-from simbench.config import SuiteError, load_suite, parse_suite
-from simbench.episode import SceneRuntime, _State, observe
+from simbench.world.suite import SuiteError, load_suite, parse_suite
+from simbench.harness.episode import SceneRuntime, _State, observe
 from simbench.world.layout import max_penetration, object_positions, object_speeds
 from simbench.world.scene import build_scene, scene_assets
 from simbench.world.trial import start_trial

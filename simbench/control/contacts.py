@@ -2,7 +2,7 @@
 
 A blocked approach is booked as a ``collision``; to tell a bad grasp from an approach the
 gripper's bulk cannot make, the executor records the first contact between the robot and
-the scene in the blocked motion. Robot parts (:data:`simbench.records.ROBOT_PARTS`):
+the scene in the blocked motion. Robot parts (:data:`simbench.api.records.ROBOT_PARTS`):
 
 - ``fingertip``: a finger geom touching within :data:`FINGERTIP_BAND` of the fingertip
   along the approach axis (the fingers landing on something);

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from simbench.control.divergence import divergence, divergence_warnings
 from simbench.control.contacts import ContactClassifier, Hit
 from simbench.control.gripper import CloseConfig, Gripper
 from simbench.control.ik import (
@@ -56,7 +57,7 @@ from simbench.control.motion import (
     min_jerk,
     translate_then_rotate,
 )
-from simbench.grasps import pose_matrix
+from simbench.api.grasps import pose_matrix
 from simbench.world import robot
 
 
@@ -152,16 +153,10 @@ class PickPlaceExecutor:
     def _arm_q(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.ids.arm_qpos_adr].copy()
 
-    @staticmethod
-    def _divergence_warnings(data: mujoco.MjData) -> int:
-        # MuJoCo resets the state itself on a bad qpos/qvel/qacc and only counts a warning.
-        w = mujoco.mjtWarning
-        return sum(int(data.warning[k].number) for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
-
     def _check(self, data: mujoco.MjData) -> None:
-        bad = self._divergence_warnings(data) > self._warnings0
-        if bad or not np.all(np.isfinite(data.qpos)):
-            raise SimulationError("physics diverged (non-finite state or a bad qpos/qvel/qacc warning)")
+        why = divergence(data, self._warnings0)
+        if why:
+            raise SimulationError(f"physics diverged: {why}")
 
     def _physics(self, data: mujoco.MjData, q_from: np.ndarray | None = None,
                  q_to: np.ndarray | None = None) -> None:
@@ -303,7 +298,7 @@ class PickPlaceExecutor:
         """Run the full DESIGN §4 motion for a TCP grasp pose (4×4, world) and opening."""
         cfg, sp = self.config, self.config.speeds
         t_start = data.time
-        self._warnings0 = self._divergence_warnings(data)
+        self._warnings0 = divergence_warnings(data)
         self.gripper.reset_pad_friction()
         mujoco.mj_forward(self.model, data)
         self._q_ref = self._arm_q(data)

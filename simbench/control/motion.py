@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from simbench.grasps import pose_matrix
+from simbench.api.grasps import pose_matrix
 
 MIN_JERK_PEAK = 1.875  # peak/mean speed ratio of the minimum-jerk profile
 

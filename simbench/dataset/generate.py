@@ -37,7 +37,7 @@ from simbench.dataset.storage import (
     view_path,
     write_view,
 )
-from simbench.grasps import pose_matrix
+from simbench.api.grasps import pose_matrix
 
 __all__ = ["GenerateConfig", "default_split", "generate"]
 
@@ -69,7 +69,7 @@ def default_split(scenes: Sequence[int], test_fraction: float = 0.2) -> dict[str
 
 def _prepare(cfg: GenerateConfig, out: Path) -> Path:
     """Write/merge meta.json, suite.toml and split.json; return the suite path to use."""
-    from simbench.config import load_suite
+    from simbench.world.suite import load_suite
 
     out.mkdir(parents=True, exist_ok=True)
     suite_path = out / "suite.toml"
@@ -105,12 +105,12 @@ def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, ou
     import mujoco
 
     import simbench  # noqa: F401 - sets MUJOCO_GL before mujoco loads
-    from simbench.config import load_suite, stable_seed
+    from simbench.world.suite import load_suite, stable_seed
     from simbench.dataset.protocol import mesh_key
     from simbench.dataset.scene_labels import in_view, scene_labels
     from simbench.dataset.views import ViewRenderer, sample_view_poses
     from simbench.sensing.depth_noise import DepthNoise
-    from simbench.sensing.pointcloud import normals_from_depth
+    from simbench.geometry.pointcloud import normals_from_depth
     from simbench.world.scene import build_scene
     from simbench.world.trial import start_trial
 

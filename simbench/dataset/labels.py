@@ -9,7 +9,7 @@ For one object mesh, in its own frame:
    lattice); approach ``a = −view``. A view whose approach leaves the surface
    (``a·n > 0.1``: the palm would come from inside the surface's tangent plane) is skipped;
 3. **grid** ``A × D``: ``n_angles`` in-plane angles over 180° (the closing axis turns about
-   the approach, :func:`simbench.detectors.antipodal_sampling.grasp_rotations`) × depths
+   the approach, :func:`simbench.geometry.antipodal.grasp_rotations`) × depths
    :data:`~simbench.dataset.protocol.LABEL_DEPTHS` (10–40 mm); the grasp centre is the
    grasp point (GraspNet: ``t`` on the surface, the fingertips ``depth`` beyond it);
 4. **width**: the smallest of :data:`~simbench.dataset.protocol.LABEL_WIDTHS` (10–80 mm by
@@ -26,7 +26,6 @@ Labels are stored compactly (point, view, angle, depth indices, width, μ) and c
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,8 +47,9 @@ from simbench.dataset.protocol import (
     mesh_key,
 )
 from simbench.dataset.raycast import PreparedMesh, prepare_mesh
-from simbench.detectors.antipodal_sampling import grasp_rotations
-from simbench.grasps import GRASP_COLUMNS
+from simbench.geometry.antipodal import grasp_rotations
+from simbench.api.grasps import GRASP_COLUMNS
+from simbench.files import atomic_path
 
 __all__ = ["LabelParams", "ObjectLabels", "fibonacci_sphere", "grasp_points", "label_object",
            "label_rows", "load_or_label"]
@@ -88,12 +88,11 @@ class ObjectLabels:
         return len(self.point)
 
     def save(self, path: Path) -> None:
-        tmp = path.with_name(path.name + f".tmp{os.getpid()}.npz")
-        np.savez_compressed(tmp, points=self.points, normals=self.normals,
-                            rotations=self.rotations, depths=self.depths, point=self.point,
-                            rot=self.rot, depth=self.depth, width=self.width.astype(np.float32),
-                            mu=np.round(self.mu * 10).astype(np.int8))
-        os.replace(tmp, path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, points=self.points, normals=self.normals,
+                                rotations=self.rotations, depths=self.depths, point=self.point,
+                                rot=self.rot, depth=self.depth, width=self.width.astype(np.float32),
+                                mu=np.round(self.mu * 10).astype(np.int8))
 
     @classmethod
     def load(cls, path: Path) -> ObjectLabels:

@@ -4,7 +4,7 @@ The dataset's labels and ``simbench eval-ap`` judge a grasp with the *same* func
 *same* geometry, so a ground-truth label always passes its own evaluation:
 
 - the **AP gripper** (:data:`AP_GEOMETRY`): GraspNet-1Billion's evaluation gripper (Fang et al.
-  2020; DESIGN §8) in :mod:`simbench.gripper_model` boxes: fingers 10 mm thick (along the
+  2020; DESIGN §8) in :mod:`simbench.geometry.gripper` boxes: fingers 10 mm thick (along the
   closing axis y), 20 mm high (z, the GraspNet grasp height) and 60 mm long behind the
   fingertips, at exactly ``±width/2`` (no pre-shape clearance), a 20 mm bottom plate
   behind them spanning the 85 mm stroke plus both fingers; no camera, no approach sweep;
@@ -12,7 +12,7 @@ The dataset's labels and ``simbench eval-ap`` judge a grasp with the *same* func
 - **scene samples**: every object's visual mesh sampled every ~3 mm
   (``SAMPLE_SPACING``, deterministic per object), moved by its pose; plus the table plane;
 - **collision**: a scene sample inside a finger or the bottom plate, or a box corner below
-  ``table + 3 mm`` (:func:`simbench.gripper_model.collision_free`);
+  ``table + 3 mm`` (:func:`simbench.geometry.gripper.collision_free`);
 - **empty**: no scene sample in the closing region (``points_between_fingers``);
 - **force closure**: :mod:`simbench.dataset.force_closure` on the mesh of the object whose
   sample is nearest the grasp centre.
@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from simbench.dataset.raycast import PreparedMesh, prepare_mesh
-from simbench.gripper_model import (
+from simbench.geometry.gripper import (
     GripperGeometry,
     collision_free,
     points_between_fingers,

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from simbench.dataset.labels import LabelParams, label_rows, load_or_label
 from simbench.dataset.protocol import SceneGeometry
-from simbench.grasps import GRASP_COLUMNS, pose_matrix
+from simbench.api.grasps import GRASP_COLUMNS, pose_matrix
 
 __all__ = ["in_view", "rows_to_poses", "scene_labels"]
 

@@ -23,20 +23,21 @@ that exists is complete.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.grasps import GraspSet
+from simbench.api.grasps import GraspSet
+from simbench.files import atomic_path, atomic_write
 
 __all__ = [
     "DEPTH_UNIT",
     "FORMAT_VERSION",
     "atomic_json",
     "decode_depth",
+    "list_views",
     "encode_depth",
     "read_view",
     "scene_dir",
@@ -67,15 +68,12 @@ def decode_depth(raw: NDArray[np.uint16]) -> NDArray[np.float32]:
 
 
 def atomic_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=1))
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(obj, indent=1))
 
 
 def atomic_npy(path: Path, array: NDArray[Any]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}.npy")
-    np.save(tmp, array, allow_pickle=False)
-    os.replace(tmp, path)
+    with atomic_path(path, suffix=".npy") as tmp:
+        np.save(tmp, array, allow_pickle=False)
 
 
 def write_view(path: Path, *, rgb: NDArray[np.uint8], depth: NDArray[np.floating],
@@ -84,7 +82,17 @@ def write_view(path: Path, *, rgb: NDArray[np.uint8], depth: NDArray[np.floating
                world_T_cam: NDArray[np.floating], object_poses: NDArray[np.floating],
                object_ids: NDArray[np.integer], label_index: NDArray[np.integer]) -> None:
     """Write one view file atomically (see the module doc for the fields)."""
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}.npz")
+    with atomic_path(path, suffix=".npz") as tmp:
+        _write_view(tmp, rgb=rgb, depth=depth, depth_clean=depth_clean, normals=normals,
+                    segmentation=segmentation, K=K, world_T_cam=world_T_cam,
+                    object_poses=object_poses, object_ids=object_ids, label_index=label_index)
+
+
+def _write_view(tmp: Path, *, rgb: NDArray[np.uint8], depth: NDArray[np.floating],
+                depth_clean: NDArray[np.floating], normals: NDArray[np.floating],
+                segmentation: NDArray[np.integer], K: NDArray[np.floating],
+                world_T_cam: NDArray[np.floating], object_poses: NDArray[np.floating],
+                object_ids: NDArray[np.integer], label_index: NDArray[np.integer]) -> None:
     np.savez_compressed(
         tmp, rgb=np.asarray(rgb, dtype=np.uint8), depth=encode_depth(depth),
         depth_clean=encode_depth(depth_clean), normals=np.asarray(normals, dtype=np.float16),
@@ -93,7 +101,6 @@ def write_view(path: Path, *, rgb: NDArray[np.uint8], depth: NDArray[np.floating
         object_poses=np.asarray(object_poses, dtype=np.float64),
         object_ids=np.asarray(object_ids, dtype=np.int64),
         label_index=np.asarray(label_index, dtype=np.uint32))
-    os.replace(tmp, path)
 
 
 def read_view(path: Path) -> dict[str, NDArray[Any]]:
@@ -119,3 +126,27 @@ def view_labels(labels_world: NDArray[np.float64], view: dict[str, NDArray[Any]]
     out[:, 4:13] = np.einsum("ij,njk->nik", Rc, R).reshape(-1, 9)
     out[:, 13:16] = (rows[:, 13:16] - T[:3, 3]) @ Rc.T
     return GraspSet.from_array(out)
+
+
+def list_views(root: Path, split: str = "train") -> list[tuple[str, int, Path]]:
+    """``(track, scene, view_path)`` of every complete view of ``split`` (train/test/all).
+
+    A scene counts once its ``scene.json`` exists (the generator writes it last).
+    Raises ValueError for a folder that is not a dataset or an unknown split.
+    """
+    root = Path(root)
+    sp = root / "split.json"
+    if not (root / "meta.json").is_file() or not sp.is_file():
+        raise ValueError(f"{root} is not a simbench dataset (no meta.json / split.json)")
+    if split not in ("train", "test", "all"):
+        raise ValueError(f"split must be train, test or all, got {split!r}")
+    info = json.loads(sp.read_text())
+    out: list[tuple[str, int, Path]] = []
+    for track, parts in sorted((k, v) for k, v in info.items() if isinstance(v, dict)):
+        scenes = parts.get("train", []) + parts.get("test", []) if split == "all" else parts.get(split, [])
+        for s in sorted(int(x) for x in scenes):
+            d = scene_dir(root, track, s)
+            if not (d / "scene.json").is_file():
+                continue
+            out += [(track, s, p) for p in sorted(d.glob("view_*.npz"))]
+    return out

@@ -4,8 +4,8 @@ Built-in detectors live in submodules (``oracle``, ``antipodal``) and register t
 when the registry first looks them up; importing this package imports none of them.
 """
 
-from simbench.detectors.base import Detector, DetectorLike, Observation, Privileged
-from simbench.detectors.registry import (
+from simbench.api.detector import Detector, DetectorLike, Observation, Privileged
+from simbench.api.registry import (
     ENTRY_POINT_GROUP,
     UnknownDetectorError,
     get_detector,

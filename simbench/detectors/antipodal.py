@@ -3,7 +3,7 @@
 Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground truth):
 
 1. back-project the depth (0 = invalid) to a world cloud; normals from the depth image with
-   the stencil of :func:`simbench.sensing.pointcloud.normals_from_depth`, evaluated only at
+   the stencil of :func:`simbench.geometry.pointcloud.normals_from_depth`, evaluated only at
    the pixels kept after step 2 (:func:`pixel_normals`);
 2. table: the lowest well-populated 2 mm bin of world z (the table is horizontal and is the
    lowest large plane), refined by the median of z within ±5 mm; points < 1 cm above it
@@ -24,7 +24,7 @@ Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground tr
    silhouette (slope of the per-z-bin extreme ``y'`` against ``z'``) and out-of-plane tilt
    ``ψ`` of the contact surface (mean depth normal of the extreme band; a band whose normals
    face the camera is a top edge above a wall: ``ψ = 0``); ``cos φ · cos ψ ≥ cos(atan μ)``;
-6. :func:`simbench.gripper_model.collision_free` against the cloud (the target's points
+6. :func:`simbench.geometry.gripper.collision_free` against the cloud (the target's points
    included, the closing region is not part of the gripper) and the table plane;
 7. score = antipodality · verticality · height · clearance · opening margin; grasp NMS
    3 cm / 30° (DESIGN §8), top ``top_k``.
@@ -40,56 +40,28 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from simbench.detectors.antipodal_sampling import (
+from simbench.geometry.antipodal import (
     approach_directions,
     grasp_nms,
     grasp_rotations,
     to_camera_graspset,
 )
-from simbench.detectors.base import Detector, Observation
-from simbench.detectors.registry import register
-from simbench.grasps import GraspSet
-from simbench.sensing.pointcloud import normals_at_pixels as pixel_normals
-from simbench.gripper_model import (
+from simbench.api.detector import Detector, Observation
+from simbench.api.registry import register
+from simbench.api.grasps import GraspSet
+from simbench.geometry.pointcloud import estimate_table_height, pixels_to_points, voxel_downsample
+from simbench.geometry.pointcloud import normals_at_pixels as pixel_normals
+from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     GripperGeometry,
     collision_free,
     lowest_fingertip_z,
 )
 
-__all__ = ["AntipodalDetector", "estimate_table_height", "pixel_normals", "voxel_downsample"]
+__all__ = ["AntipodalDetector", "pixel_normals"]
 
 FloatArray = NDArray[np.float64]
 HALF_WINDOW = 0.0425
-
-
-def estimate_table_height(z: FloatArray, bin_size: float = 0.002, min_frac: float = 0.02) -> float:
-    """World z of the table: the lowest large horizontal plane in the cloud.
-
-    Histogram ``z`` over the lowest 0.5 m in ``bin_size`` bins; take the lowest bin holding
-    at least ``min_frac`` of the points and a quarter of the fullest bin, then the median of
-    ``z`` within ±5 mm of it (robust to the d435 noise, ~1 mm RMS at 0.5 m).
-    """
-    z = np.asarray(z, dtype=np.float64)
-    if z.size == 0:
-        raise ValueError("no valid depth")
-    lo = float(np.percentile(z, 0.5))
-    edges = np.arange(lo - bin_size, lo + 0.5 + bin_size, bin_size)
-    hist, edges = np.histogram(z, edges)
-    big = np.flatnonzero((hist >= min_frac * z.size) & (hist >= 0.25 * hist.max()))
-    k = int(big[0]) if big.size else int(hist.argmax())
-    centre = 0.5 * (edges[k] + edges[k + 1])
-    near = np.abs(z - centre) <= 0.005
-    return float(np.median(z[near]))
-
-
-def voxel_downsample(points: FloatArray, voxel: float) -> NDArray[np.intp]:
-    """Indices of one point per occupied ``voxel`` cube (the first in input order)."""
-    cell = np.floor(points / voxel).astype(np.int64)
-    cell -= cell.min(0)
-    dims = cell.max(0) + 1
-    _, first = np.unique(np.ravel_multi_index(cell.T, dims), return_index=True)
-    return np.sort(first)
 
 
 @register("antipodal")
@@ -165,11 +137,9 @@ class AntipodalDetector(Detector):
             return None
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
         rows, cols = np.nonzero(valid)
-        # Back-projection X = z K⁻¹ [u, v, 1]ᵀ (simbench.sensing.pointcloud does the same; not
-        # imported, because simbench.sensing pulls in MuJoCo and detectors must not).
         K = np.asarray(obs.K, dtype=np.float64)
         z = depth[rows, cols].astype(np.float64)
-        P = np.stack([(cols - K[0, 2]) * z / K[0, 0], (rows - K[1, 2]) * z / K[1, 1], z], 1)
+        P = pixels_to_points(cols, rows, z, K)
         P = P @ T[:3, :3].T + T[:3, 3]
         table_z = estimate_table_height(P[:, 2])
         above = P[:, 2] > table_z + 0.01

@@ -3,7 +3,7 @@
 ``RGBDCamera`` renders clean ``RGBDFrame`` s (OpenCV camera frame); ``DepthNoise`` turns the
 clean depth into what a RealSense D435-like sensor reports, per material (DESIGN §7).
 
-Names are imported lazily (PEP 562 ``__getattr__``): ``simbench.sensing.pointcloud`` and the
+Names are imported lazily (PEP 562 ``__getattr__``): ``simbench.geometry.pointcloud`` and the
 noise models are pure numpy, so detectors may use them without pulling in MuJoCo, which only
 ``camera`` needs.
 """

@@ -32,11 +32,11 @@ from simbench.sensing.noise_common import child_rngs
 from simbench.sensing.noise_opaque import D435Params, apply_d435
 from simbench.sensing.noise_specular import SpecularParams, specular_holes
 from simbench.sensing.noise_transparent import TransparentParams, transparent_depth
+from simbench.api.materials import MATERIAL_KINDS
 
 __all__ = ["MATERIAL_KINDS", "MODELS", "DepthNoise", "DepthNoiseConfig"]
 
 MODELS = ("none", "d435", "transparent", "specular")
-MATERIAL_KINDS = ("general", "glossy", "transparent")
 _SLOTS = MATERIAL_KINDS + ("background",)
 _NONE, _D435, _TRANSPARENT, _SPECULAR = range(4)
 

@@ -9,7 +9,7 @@ vector of the directions to the camera and to the emitter:
 (X: camera-frame surface point; for o ≈ 0 this is the angle between n and −ray). A pixel is
 a hole with probability ramping linearly from 1 at ``θ ≤ θ₀ − s`` to 0 at ``θ ≥ θ₀ + s``,
 decided against a smooth uniform field so that the hole edge is ragged but coherent.
-Normals come from the clean depth (:func:`simbench.sensing.pointcloud.normals_from_depth`).
+Normals come from the clean depth (:func:`simbench.geometry.pointcloud.normals_from_depth`).
 Angle and margin are assumed values (saturated blobs of a few degrees on polished parts,
 as seen in D435 captures of glossy objects; ClearGrasp and DREDS describe the same failure).
 """
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simbench.sensing.noise_common import mask_bbox, params_from_dict, smooth_uniform
-from simbench.sensing.pointcloud import depth_to_points, normals_from_depth
+from simbench.geometry.pointcloud import depth_to_points, normals_from_depth
 
 __all__ = ["SpecularParams", "specular_angle_deg", "specular_holes"]
 

@@ -17,7 +17,6 @@ import hashlib
 import importlib.metadata
 import json
 import os
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import trimesh
+from simbench.files import atomic_path
 
 
 @dataclass
@@ -59,14 +59,8 @@ def _save_parts(path: Path, parts: list[trimesh.Trimesh]) -> None:
         arrays[f"v{i}"] = np.asarray(p.vertices, dtype=np.float64)
         arrays[f"f{i}"] = np.asarray(p.faces, dtype=np.int64)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez(tmp, **arrays)
 
 
 def _load_parts(path: Path) -> list[trimesh.Trimesh] | None:

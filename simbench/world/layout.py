@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from simbench.config import WorkspaceConfig
+from simbench.world.suite import WorkspaceConfig
 from simbench.world import robot
 from simbench.world.scene import SceneModel
 

@@ -47,7 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MATERIAL_KINDS: tuple[str, ...] = ("general", "glossy", "transparent")
+from simbench.api.materials import MATERIAL_KINDS
+
 
 # MuJoCo's defaults for the two secondary friction coefficients (torsional in metres,
 # rolling); condim=4 uses the torsional one, which lets a pinch grasp resist spinning.

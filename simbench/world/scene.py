@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from simbench.config import Suite, TrackConfig, stable_seed
+from simbench.world.suite import Suite, TrackConfig, stable_seed
 from simbench.world import robot
 from simbench.world.objects import FAMILIES, ObjectAsset, add_object_to_spec, make_object
 
@@ -24,6 +24,14 @@ from simbench.world.objects import FAMILIES, ObjectAsset, add_object_to_spec, ma
 # on the floor behind the robot, far from the arm's reach and the camera's view.
 PARK_ORIGIN = np.array([-1.2, -1.0])
 PARK_SPACING = 0.25
+
+
+def park_position(index: int, z: float) -> np.ndarray:
+    """Parking spot of object ``index`` at height ``z``: a row on the floor behind the robot,
+    ``PARK_SPACING`` apart, where objects wait out of reach of the arm and the camera."""
+    return np.array([PARK_ORIGIN[0], PARK_ORIGIN[1] + PARK_SPACING * index, z])
+
+
 ROLLING_FRICTION = 2e-4  # m, see _add_rolling_resistance
 CONTACT_TIMECONST = 0.008  # s; >= 2 timesteps (2 ms) keeps the contact stable
 
@@ -63,7 +71,7 @@ class SceneInfo:
 
     def park_position(self, index: int) -> np.ndarray:
         """Where object ``index`` rests when out of play (floor, behind the robot)."""
-        return np.array([PARK_ORIGIN[0], PARK_ORIGIN[1] + PARK_SPACING * index, 0.0])
+        return park_position(index, 0.0)
 
 
 @dataclass
@@ -117,7 +125,7 @@ def build_scene(suite: Suite, track: str, scene: int) -> SceneModel:
     spec.modelname = f"simbench_{suite.name}_{track}_{scene}"
     _add_environment(spec, suite)
     for i, asset in enumerate(assets):
-        park = np.array([PARK_ORIGIN[0], PARK_ORIGIN[1] + PARK_SPACING * i, -suite.table.legs_height + 0.2])
+        park = park_position(i, -suite.table.legs_height + 0.2)
         body = add_object_to_spec(spec, asset, body_name=f"obj{i}", pos=park, quat=np.array([1.0, 0, 0, 0]))
         _add_rolling_resistance(body)
     model = spec.compile()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from simbench.config import Suite, stable_seed
+from simbench.world.suite import Suite, stable_seed
 from simbench.world.layout import LayoutResult, settle
 from simbench.world.scene import SceneModel
 

@@ -1,6 +1,6 @@
 """Where a detector's AP-taken grasps collide on the transparent track, and why.
 
-For each view, the grasps the AP protocol takes (simbench.dataset.ap.taken_grasps: NMS,
+For each view, the grasps the AP protocol takes (simbench.evaluation.ap.taken_grasps: NMS,
 ≤ 10 per object, top 50) are split by the material of their owner (nearest true object;
 on table4's transparent track every object is glass) and whether the true scene collides with
 them; colliding grasps by the first gripper part
@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from simbench.config import load_suite, stable_seed
-from simbench.dataset.ap import _observation, _scene_geometry, taken_grasps
+from simbench.world.suite import load_suite, stable_seed
+from simbench.evaluation.ap import _observation, _scene_geometry, taken_grasps
 from simbench.dataset.scene_labels import rows_to_poses
 from simbench.dataset.storage import read_view, view_path
-from simbench.detectors.registry import get_detector
-from simbench.gripper_model import _points_in_boxes, collision_free, gripper_boxes
+from simbench.api.registry import get_detector
+from simbench.geometry.gripper import _points_in_boxes, collision_free, gripper_boxes
 
 PARTS = ("finger", "finger", "palm", "camera")
 

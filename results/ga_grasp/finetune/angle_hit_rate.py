@@ -15,11 +15,11 @@ import sys
 import numpy as np
 import torch
 
-from simbench.learning.data import GraspViewDataset, collate
-from simbench.learning.train import config_from_dict
-from simbench.learning.ga_grasp_net import GAGraspNet
-from simbench.learning.targets import SeedTargeter
-from simbench.learning.sparse_tensor import SparseTensor
+from simbench.detectors.ga_grasp.data import GraspViewDataset, collate
+from simbench.detectors.ga_grasp.train import config_from_dict
+from simbench.detectors.ga_grasp.net import GAGraspNet
+from simbench.detectors.ga_grasp.targets import SeedTargeter
+from simbench.nn.sparse_tensor import SparseTensor
 torch.set_num_threads(2)
 w = sys.argv[1]; split = sys.argv[2]; n = int(sys.argv[3])
 ck = torch.load(w, weights_only=False)

@@ -9,9 +9,9 @@ from __future__ import annotations
 import dataclasses
 
 from simbench.detectors.antipodal import AntipodalDetector
-from simbench.detectors.base import Observation
-from simbench.grasps import GraspSet
-from simbench.sensing.depth_holes import fill_dense_holes
+from simbench.api.detector import Observation
+from simbench.api.grasps import GraspSet
+from simbench.geometry.depth_holes import fill_dense_holes
 
 
 class FilledAntipodal(AntipodalDetector):

@@ -1,4 +1,4 @@
-from simbench.detectors.ga_grasp import GAGraspDetector
+from simbench.detectors.ga_grasp.detector import GAGraspDetector
 
 class Salted(GAGraspDetector):
     """Experiment only: same detector, another point-sampling stream (noise floor)."""

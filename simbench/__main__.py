@@ -1,0 +1,5 @@
+import sys
+
+from simbench.cli.main import main
+
+sys.exit(main())

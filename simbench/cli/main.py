@@ -1,0 +1,398 @@
+"""The ``simbench`` command line.
+
+Every sub-command is one function ``cmd_<name>(args) -> int``; heavy imports happen inside
+them so ``simbench --help`` is instant. User errors (bad suite, unknown detector, bad counts)
+print one line to stderr and exit 2 before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+from simbench.cli.dataset import add_dataset_commands
+from simbench.detectors.ga_grasp.cli import add_learning_commands
+
+EXIT_USAGE = 2
+
+
+from simbench.api.argtypes import nonneg_float as _nonneg_float
+from simbench.api.argtypes import nonneg_int as _nonneg_int
+from simbench.api.argtypes import positive_int as _positive_int
+
+
+class UsageError(Exception):
+    """A user mistake reported as one line with exit code 2."""
+
+
+def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
+    """The run configuration from the flags; with --resume, the manifest fills the rest."""
+    from simbench.world.suite import load_suite
+    from simbench.runtime.run import (
+        MANIFEST,
+        ConfigMismatchError,
+        RunConfig,
+        config_from_manifest,
+        load_manifest,
+    )
+
+    base = None
+    if args.resume:
+        if out is None:
+            raise UsageError("--resume needs --out DIR (the run to resume)")
+        manifest = load_manifest(out)
+        if manifest is None:
+            raise UsageError(f"nothing to resume: {out} has no readable {MANIFEST}")
+        try:
+            base = config_from_manifest(manifest)
+        except ConfigMismatchError as exc:
+            raise UsageError(str(exc)) from None
+    elif args.detector is None:
+        raise UsageError("--detector is required (or --resume --out DIR)")
+    if args.suite is not None or base is None:
+        suite = load_suite(args.suite or "table4")
+        suite_toml = Path(suite.source).read_text() if suite.source and Path(suite.source).is_file() else ""
+    else:
+        suite, suite_toml = base.suite, base.suite_toml
+    track = args.track or ("all" if base is None else None)
+    if track is None:
+        tracks = base.tracks
+    else:
+        tracks = tuple(suite.tracks) if track == "all" else (suite.track(track).name,)
+    pick = lambda flag, field, default: flag if flag is not None else (getattr(base, field) if base else default)
+    timeout = args.detect_timeout if args.detect_timeout is not None else (
+        base.detect_timeout if base else 30.0)
+    return RunConfig(detector=args.detector or base.detector, suite=suite, tracks=tracks,
+                     scenes=pick(args.scenes, "scenes", 7), trials=pick(args.trials, "trials", 1),
+                     seed=pick(args.seed, "seed", 0), detect_timeout=timeout or None, suite_toml=suite_toml)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print Table 4."""
+    from simbench.api.registry import UnknownDetectorError, get_detector
+    from simbench.api.weights import weights_digest
+    from simbench.runtime.progress import make_progress
+    from simbench.runtime.store import StoreError
+    from simbench.runtime.run import (
+        ConfigMismatchError,
+        RunOptions,
+        check_resumable,
+        run_benchmark,
+    )
+    from simbench.runtime.scheduler import RunError, ray_available
+
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a folder")
+    cfg = _run_config(args, out)
+    if out is None:
+        safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", cfg.detector).strip("_")  # "a:B[w=x/y]" -> one name
+        out = Path("runs") / f"{safe}-{cfg.suite.name}"
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out} is a file, not a folder")
+    try:
+        detector = get_detector(cfg.detector)  # fail before anything is written
+    except UnknownDetectorError as exc:
+        raise UsageError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - e.g. missing weights: one line, nothing written
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise UsageError(f"detector {cfg.detector!r} could not be created: {first}") from None
+    cfg = dataclasses.replace(cfg, detector_weights=weights_digest(detector))  # as run_benchmark does
+    del detector
+    try:
+        check_resumable(cfg, out)
+    except ConfigMismatchError as exc:
+        raise UsageError(str(exc)) from None
+    if args.backend == "ray" and not ray_available():
+        raise UsageError("--backend ray needs Ray: pip install 'simbench[ray]'")
+    if args.ray_address and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
+    opts = RunOptions(workers=args.workers or os.cpu_count() or 1, backend=args.backend,
+                      ray_address=args.ray_address, video=args.video)
+    try:
+        result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts)
+    except StoreError as exc:
+        raise UsageError(str(exc)) from None
+    except RunError as exc:
+        print(f"simbench: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"simbench: interrupted; finished episodes are kept: simbench run --resume --out {out}",
+              file=sys.stderr)
+        return 130
+    print(result.report)
+    print(f"{result.finished}/{result.total} episodes; {result.health}", file=sys.stderr)
+    print(f"results in {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_baseline(args: argparse.Namespace) -> int:
+    """Write a regression baseline (format simbench-baseline/2) from run directories, pooled."""
+    from simbench.evaluation.gate import GateError, write_baseline
+
+    try:
+        baseline = write_baseline([Path(r) for r in args.runs], Path(args.out))
+    except GateError as exc:
+        raise UsageError(str(exc)) from None
+    counts = "; ".join(f"{t} {c['successes']}/{c['attempts']} successes, {c['cleared']}/{c['episodes']} cleared, "
+                       f"{c['placed']}/{c['objects']} placed" for t, c in baseline["tracks"].items())
+    print(f"baseline {args.out}: {counts}")
+    diverged = sum(c["sim_error_episodes"] for c in baseline["tracks"].values())
+    if diverged:  # check fails every run with a sim_error, so a rerun of this configuration may not pass
+        print(f"note: the baseline runs have {diverged} sim_error episode(s)", file=sys.stderr)
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """CI gate: exit 1 with a one-line reason on a significant drop in success rate, attempts per
+    episode, completion or declutter, on any sim_error, or on an incomplete run."""
+    from simbench.evaluation.gate import GateError, check_run, config_note
+
+    try:
+        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha)
+        note = config_note(Path(args.run), Path(args.baseline))
+    except GateError as exc:
+        raise UsageError(str(exc)) from None
+    for line in result.lines:
+        print(line)
+    if note:
+        print(note)
+    if result.failed:
+        print(f"simbench check: FAIL: {result.reason}", file=sys.stderr)
+        return 1
+    print(f"simbench check: pass: {result.reason}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Table 4 from saved runs (several side by side)."""
+    from simbench.api.records import read_attempts, read_episodes
+    from simbench.evaluation.report import PRIVILEGED_LABEL, render_comparison, render_report
+
+    runs, privileged = {}, {}
+    for d in args.runs:
+        path = Path(d)
+        if not (path / "attempts.parquet").is_file() or not (path / "episodes.parquet").is_file():
+            raise UsageError(f"{path} is not a run directory (no attempts.parquet / episodes.parquet)")
+        manifest = json.loads((path / "manifest.json").read_text()) if (path / "manifest.json").is_file() else {}
+        privileged[path.name] = bool(manifest.get("detector_info", {}).get("needs_privileged", False))
+        label = path.name + (" (privileged)" if privileged[path.name] and len(args.runs) > 1 else "")
+        runs[label] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
+    if len(runs) == 1:
+        (att, eps), = runs.values()
+        name = Path(args.runs[0]).name
+        title = f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "")
+        print(render_report(att, eps, args.format, title=title))
+    else:
+        print(render_comparison(runs, args.format))
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Paired B - A differences per track; with --fail-if-worse, exit 1 when B is significantly worse."""
+    from simbench.evaluation.compare import CompareError, compare_runs, render_comparison, worse_reasons
+
+    try:
+        comp = compare_runs(Path(args.run_a), Path(args.run_b), alpha=args.alpha, resamples=args.resamples,
+                            seed=args.seed)
+    except CompareError as exc:
+        raise UsageError(str(exc)) from None
+    print(render_comparison(comp))
+    if args.fail_if_worse:
+        reasons = worse_reasons(comp)
+        if reasons:
+            more = f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""
+            print(f"simbench compare: FAIL: B is worse than A: {reasons[0]}{more}", file=sys.stderr)
+            return 1
+        print(f"simbench compare: pass: B is not significantly worse than A on any track at alpha {args.alpha:g}")
+    return 0
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    """Write one trial's wrist frame and model files to a folder."""
+    from simbench.harness.scene_export import export_scene
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a folder")
+    files = export_scene(args.suite, args.track, args.scene, args.trial, args.seed, out)
+    for f in files:
+        print(f)
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Benchmarks that back the performance notes (``bench world``)."""
+    if args.what == "world":
+        from simbench.bench.frames import bench_world
+
+        print(bench_world(args.suite, args.track, args.scene, repeats=args.repeats or 20))
+        return 0
+    if args.what == "settle":
+        from simbench.bench.frames import bench_settle
+
+        print(bench_settle(args.suite, scenes=args.scenes or 7))
+        return 0
+    if args.what == "depth":
+        from simbench.bench.frames import bench_depth
+
+        print(bench_depth(args.suite, scenes=args.scenes or 7))
+        return 0
+    if args.what == "detect":
+        from simbench.bench.frames import bench_detect
+        from simbench.api.registry import split_specs
+
+        print(bench_detect(args.suite, split_specs(args.detector), scenes=args.scenes or 3,
+                           repeats=args.repeats or 3))
+        return 0
+    if args.what == "run":
+        from simbench.bench.run import bench_run
+
+        backends = tuple(b for b in args.backends.split(",") if b)
+        unknown = [b for b in backends if b not in ("local", "ray")]
+        if unknown or not backends:
+            raise UsageError(f"--backends: expected a comma list of local, ray; got {args.backends!r}")
+        print(bench_run(args.suite, args.detector, args.track, scenes=args.scenes or 2, trials=args.trials,
+                        workers=args.workers or os.cpu_count() or 1, backends=backends,
+                        repeats=args.repeats or 1))
+        return 0
+    raise UsageError(f"unknown benchmark {args.what!r}")
+
+
+def cmd_detectors(args: argparse.Namespace) -> int:
+    """List the registered detectors."""
+    from simbench.api.registry import list_detectors
+
+    for name, description in list_detectors():
+        print(f"{name:<14} {description}")
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``simbench: error: ...``, exit 2), no usage dump."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"simbench: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="simbench",
+        description="Benchmark robotic grasp detectors in MuJoCo (Panda + 2F-85, wrist RGB-D).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("run", help="run the benchmark with a detector and print Table 4")
+    p.add_argument("--detector", default=None,
+                   help="registered name (see `simbench detectors`), an entry point, or module:Class (required "
+                        "unless --resume)")
+    p.add_argument("--suite", default=None, help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--track", default=None, help="a track of the suite, or all (default all)")
+    p.add_argument("--scenes", type=_positive_int, default=None, help="scenes per track (default 7)")
+    p.add_argument("--trials", type=_positive_int, default=None, help="clear-the-table episodes per scene (default 1)")
+    p.add_argument("--seed", type=_nonneg_int, default=None, help="run seed: layouts and noise (default 0)")
+    p.add_argument("--out", default=None, help="run directory (default runs/<detector>-<suite>); rerunning into "
+                                               "it plays only the episodes not done yet")
+    p.add_argument("--resume", action="store_true",
+                   help="resume the run in --out with its saved configuration (flags given must match it)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help=f"worker processes (default: the CPU count, {os.cpu_count()})")
+    p.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local: a process pool on this machine (default); ray: Ray actors")
+    p.add_argument("--ray-address", default=None,
+                   help="Ray cluster address for --backend ray (default: start a local Ray)")
+    p.add_argument("--detect-timeout", type=_nonneg_float, default=None,
+                   help="seconds a detect() call may take before it is a detector_error (default 30; 0 = no limit)")
+    p.add_argument("--video", action="store_true",
+                   help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("baseline", help="write a regression baseline (per track: successes, counted attempts, "
+                                        "episodes, cleared, placed, objects, sim_error episodes) from a run, "
+                                        "or several runs of one configuration with other seeds, pooled")
+    p.add_argument("runs", nargs="+", metavar="RUN", help="run directories (only their seeds may differ)")
+    p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. results/baselines/NAME.json)")
+    p.set_defaults(func=cmd_baseline)
+
+    p = sub.add_parser("check", help="CI regression gate: exit 1 when, on a track, a run's success rate, "
+                                     "counted attempts per episode, completion or declutter is significantly "
+                                     "below a baseline's (one-sided, Bonferroni over 4 tests x tracks), or "
+                                     "the run has a sim_error or failed or missing episodes")
+    p.add_argument("run", help="run directory")
+    p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
+    p.add_argument("--alpha", type=float, default=0.05,
+                   help="false-alarm level of the whole gate, split over the tracks (default 0.05)")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("report", help="Table 4 from saved run directories, side by side")
+    p.add_argument("runs", nargs="+", help="run directories")
+    p.add_argument("--format", choices=["md", "csv", "tex", "html"], default="md", help="output format (default md)")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("compare", help="paired comparison of two runs of one suite: B - A per track with "
+                                       "paired-bootstrap intervals, McNemar on cleared episodes")
+    p.add_argument("run_a", metavar="RUN_A", help="run directory A (the reference)")
+    p.add_argument("run_b", metavar="RUN_B", help="run directory B (the candidate)")
+    p.add_argument("--fail-if-worse", action="store_true",
+                   help="exit 1 when on any track B is significantly worse than A: a rate's one-sided "
+                        "paired-bootstrap bound, or McNemar with fewer B-only clears, at alpha / (4 x tracks) "
+                        "(Bonferroni: an unchanged detector fails with chance <= alpha)")
+    p.add_argument("--alpha", type=float, default=0.05,
+                   help="printed intervals are at level 1 - alpha; --fail-if-worse splits alpha over its "
+                        "tests (default 0.05)")
+    p.add_argument("--resamples", type=_positive_int, default=2000, help="bootstrap resamples (default 2000)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="bootstrap seed (default 0)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("scene", help="write rgb.png, depth.png/.npy, scene.xml/.mjb and qpos.npy of one trial")
+    p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--track", default="transparent", help="track of the suite (default transparent)")
+    p.add_argument("--scene", type=_positive_int, default=1, help="scene index, 1-based (default 1)")
+    p.add_argument("--trial", type=_nonneg_int, default=0, help="trial index (default 0)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="run seed (default 0)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism), "
+                                     "run (episodes/s by workers and backend)")
+    p.add_argument("what", choices=["world", "settle", "depth", "run", "detect"], help="what to benchmark")
+    p.add_argument("--suite", default="table4", help="suite (default table4)")
+    p.add_argument("--track", default="general", help="track (default general)")
+    p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
+    p.add_argument("--repeats", type=_positive_int, default=None,
+                   help="timed repetitions (default 20 for 'world', 3 calls per frame for 'detect', "
+                        "1 interleaved round for 'run')")
+    p.add_argument("--scenes", type=_positive_int, default=None,
+                   help="scenes per track for 'settle' and 'depth' (default 7) and 'run' (default 2)")
+    p.add_argument("--detector", default="antipodal",
+                   help="detector for 'run', comma list for 'detect' (default antipodal)")
+    p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' (default 2)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="W of 'run': 1 worker vs W (default: the CPU count)")
+    p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("detectors", help="list registered detectors, one line each")
+    p.set_defaults(func=cmd_detectors)
+    add_dataset_commands(sub)
+    add_learning_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from simbench.world.suite import SuiteError
+
+    try:
+        return int(args.func(args) or 0)
+    except (UsageError, SuiteError) as exc:
+        print(f"simbench: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+

@@ -1,0 +1,1 @@
+"""GA-Grasp (geometry-aware 6-DoF grasp detection): network, targets, training, detector."""

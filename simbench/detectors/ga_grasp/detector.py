@@ -1,0 +1,193 @@
+"""GA-Grasp (seed 000): the geometry-aware sparse U-Net detector with the shipped weights.
+
+Per frame (seed 000 §3, inference):
+
+1. the **noisy** depth is back-projected; ``num_points`` (20 000) points are sampled with the
+   ``reset`` seed and voxelised at 5 mm with RGB ⊕ normal ⊕ xyz features
+   (:func:`simbench.detectors.ga_grasp.targets.build_input`, the same code the training used), after
+   the holes where ≥ ``input_fill_min_share`` (30 %) of the 31 × 31 pixels around lack depth
+   — blotchy glass, not an opaque edge's thin stereo shadow — are filled up to
+   ``input_fill_px`` (15) pixels from their rim
+   (:func:`simbench.geometry.depth_holes.fill_dense_holes`; the shipped network was trained
+   without it: an inference-time step, ``input_fill_px=0`` turns it off);
+2. the network (:class:`simbench.detectors.ga_grasp.net.GAGraspNet`) prunes to predicted
+   graspable voxels, samples M seeds by FPS, picks each seed's best approach view and
+   scores A angles × D depths; :func:`~simbench.detectors.ga_grasp.head.decode_grasps` turns
+   the ``per_seed`` (4) best cells of each seed into GraspNet rows (camera frame);
+3. the ``candidates`` (2048) best-scored grasps go on; the observed cloud for steps 4–5 is
+   the depth with its holes filled up to ``fill_holes_px`` (15) pixels deep from their
+   nearest rim (:func:`simbench.geometry.depth_holes.fill_holes`: missing depth — a third of
+   a glass object's pixels — is treated as possible matter, not free space), thinned to
+   ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the network's ~10 k voxels instead);
+4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
+   opening that encloses the points between the pads plus ``width_margin`` (2 cm), plus
+   ``hole_margin`` (2 cm) more where filled-in points lie between the pads and at least
+   ``hole_density`` (15 %) of the 31 × 31 pixels around the grasp centre lack depth
+   (:func:`simbench.geometry.depth_holes.local_hole_share`: failed depth on a surface, as on
+   glass, not an opaque edge's thin stereo shadow; the unseen object may be wider than its
+   filled front) (:func:`simbench.geometry.gripper.enclosing_widths`)
+   — simbench post-processing steps, not seed 000's: the shipped width head has not learned
+   more than the mean width (model card); ``width="net"`` keeps the network's widths;
+5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
+   (:func:`simbench.geometry.gripper.collision_free`, the check GSNet's inference does with its
+   model-free collision detector, Fang et al. 2020);
+6. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+
+The step-3/4 settings were chosen on training scenes 101–110 (2 views each, `simbench eval-ap
+--split train --max-scenes 10 --max-views 2`), never on the test split: docs/detectors/ga_grasp.md.
+
+Weights: ``policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
+or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from simbench.geometry.antipodal import grasp_nms
+from simbench.api.detector import Detector, Observation
+from simbench.api.registry import register
+from simbench.nn.threads import torch_threads
+from simbench.api.grasps import GraspSet
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, enclosing_widths
+from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
+from simbench.detectors.ga_grasp.head import decode_grasps
+from simbench.detectors.ga_grasp.targets import build_input
+from simbench.detectors.ga_grasp.train import config_from_dict
+from simbench.api.weights import policy_path
+from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
+from simbench.geometry.pointcloud import estimate_table_height, depth_to_valid_points
+
+__all__ = ["GAGraspDetector", "load_model"]
+
+
+def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple[str, ...]]:
+    """The network of a ``model.pt`` (eval mode, float32) and the modalities it was trained on."""
+    blob = torch.load(Path(path), map_location=device, weights_only=False)
+    cfg: GAGraspConfig = config_from_dict(blob["config"])
+    net = GAGraspNet(cfg)
+    # Shipped weights may be stored in float16 to fit the size budget; compute in float32.
+    state = {k: (v.float() if v.is_floating_point() else v) for k, v in blob["model"].items()}
+    net.load_state_dict(state)
+    return net.to(device).eval(), tuple(blob.get("modalities", ("rgb", "depth", "normal")))
+
+
+@register("ga_grasp")
+class GAGraspDetector(Detector):
+    """GA-Grasp (seed 000): RGB + depth + normal sparse U-Net, trained on simbench data."""
+
+    def __init__(self, weights: str | Path | None = None, per_seed: int = 4, top_k: int = 100,
+                 min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
+                 seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
+                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
+                 fill_holes_px: int = 15, hole_margin: float = 0.02,
+                 hole_density: float = 0.15, input_fill_px: int = 15,
+                 input_fill_min_share: float = 0.3) -> None:
+        if width not in ("cloud", "net"):
+            raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
+        if cloud not in ("full", "voxels"):
+            raise ValueError(f"cloud must be 'full' or 'voxels', got {cloud!r}")
+        self.weights = Path(weights) if weights is not None else policy_path("ga_grasp")
+        self.net, self.modalities = load_model(self.weights)
+        self.cfg = self.net.cfg
+        self.per_seed = per_seed
+        self.top_k = top_k
+        self.min_score = min_score
+        self.collision_check = collision_check
+        self.threads = threads
+        self.width, self.width_margin = width, width_margin
+        self.cloud, self.cloud_points = cloud, cloud_points
+        self.candidates = candidates
+        if fill_holes_px < 0 or hole_margin < 0 or not 0 <= hole_density <= 1:
+            raise ValueError("need fill_holes_px >= 0, hole_margin >= 0 and 0 <= hole_density <= 1, "
+                             f"got {fill_holes_px}, {hole_margin}, {hole_density}")
+        self.fill_holes_px, self.hole_margin = fill_holes_px, hole_margin
+        self.hole_density = hole_density
+        if input_fill_px < 0 or not 0 <= input_fill_min_share <= 1:
+            raise ValueError("need input_fill_px >= 0 and 0 <= input_fill_min_share <= 1, got "
+                             f"{input_fill_px}, {input_fill_min_share}")
+        self.input_fill_px, self.input_fill_min_share = input_fill_px, input_fill_min_share
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """Re-seed the point sampler (one stream per episode)."""
+        self._rng = np.random.default_rng(seed)
+
+    def _check_cloud(self, seen: np.ndarray, valid: np.ndarray, K: np.ndarray,
+                     voxel_xyz: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame cloud for the width step and the collision check, and which of its
+        points were filled in (not measured).
+
+        ``cloud="full"``: ``seen``, the depth with holes up to ``fill_holes_px`` deep filled
+        from their nearest rim (:func:`simbench.geometry.depth_holes.fill_holes`), thinned by
+        a stride to at most ``cloud_points``; ``"voxels"``: the network's 5 mm voxels (~10 k
+        points).
+        """
+        if self.cloud == "voxels":
+            pts = voxel_xyz.double().numpy()
+            return pts, np.zeros(len(pts), dtype=bool)
+        stride = max(1, -(-int((seen > 0).sum()) // self.cloud_points))
+        return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
+
+    def detect(self, obs: Observation) -> GraspSet:
+        depth = np.asarray(obs.depth, dtype=np.float32)
+        valid = np.isfinite(depth) & (depth > 0)
+        if valid.sum() < 50:
+            return GraspSet.empty()
+        depth = np.where(valid, depth, 0.0).astype(np.float32)
+        # One hole filling serves the check cloud and (same depth limit, the default) the input.
+        seen = fill_holes(depth, self.fill_holes_px) if self.fill_holes_px else depth
+        net_depth = depth
+        if self.input_fill_px:
+            net_depth = fill_dense_holes(depth, self.input_fill_px, self.input_fill_min_share,
+                                         filled=seen if self.input_fill_px == self.fill_holes_px else None)
+        x, voxel_xyz = build_input(obs.rgb, net_depth, obs.K, self.cfg.num_points, self.cfg.voxel_size,
+                                   self.modalities, self._rng)
+        with torch_threads(self.threads), torch.no_grad():
+            out = self.net(x, voxel_xyz=voxel_xyz)
+        rows = decode_grasps(out, self.cfg.max_width, self.cfg.grasp_height, self.per_seed)[0]
+        rows = rows.double().numpy()
+        rows = rows[np.isfinite(rows).all(axis=1) & (rows[:, 0] > self.min_score)]
+        if len(rows) == 0:
+            return GraspSet.empty()
+        # Only the best-scored candidates go on to the (per-grasp) width and collision steps:
+        # the output is at most top_k after NMS anyway, and these steps dominate the CPU time.
+        rows = rows[np.argsort(-rows[:, 0], kind="stable")[: self.candidates]]
+        cloud_cam, inferred = self._check_cloud(seen, valid, obs.K, voxel_xyz)
+        # One set of world-frame grasp poses, one world cloud and one k-d tree serve both the
+        # width step and the collision check (both are frame-invariant point-in-box queries).
+        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        R_w = np.einsum("ij,njk->nik", T[:3, :3], rows[:, 4:13].reshape(-1, 3, 3))
+        t_w = rows[:, 13:16] @ T[:3, :3].T + T[:3, 3]
+        poses = np.tile(np.eye(4), (len(rows), 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
+        cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
+        tree = cKDTree(cloud)
+        if self.width == "cloud":
+            w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
+            if self.hole_margin and inferred.any():
+                # Grasps whose closing region holds filled-in points (glass, most often).
+                near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
+                if self.hole_density:
+                    near_hole &= local_hole_share(valid, obs.K, rows[:, 13:16]) >= self.hole_density
+                w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
+            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
+        keep = np.arange(len(rows))
+        if self.collision_check:
+            table_z = estimate_table_height(cloud[:, 2])
+            free = collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
+                                  geometry=DEFAULT_GEOMETRY, tree=tree)
+            keep = np.flatnonzero(free)
+            if keep.size == 0:
+                return GraspSet.empty()
+        sel = keep[grasp_nms(R_w[keep], t_w[keep], rows[keep, 0], 0.03, 30.0, self.top_k)]
+        out_rows = rows[sel]
+        # Re-orthonormalise (float32 network output) so GraspSet.validate always passes.
+        u, _, vt = np.linalg.svd(out_rows[:, 4:13].reshape(-1, 3, 3))
+        return GraspSet.from_components(out_rows[:, 0], out_rows[:, 1], u @ vt, out_rows[:, 13:16],
+                                        depths=out_rows[:, 3], heights=out_rows[:, 2],
+                                        object_ids=-1)

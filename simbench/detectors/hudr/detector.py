@@ -1,0 +1,130 @@
+"""HUDR (seed 004): segmentation → DBSCAN → consistency check → RANSAC top plane → grasp.
+
+Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", Appl. Sci.
+2022, 12, 7573. Per frame (RGB, depth, K only; never ``obs.privileged``):
+
+1. instance segmentation: :func:`simbench.detectors.hudr.segmentation.segment`, a classical stand-in
+   for UOIS (no UOIS weights exist offline), which also fits the table plane;
+2. per instance, its points above the table (eq. 1 back-projection) except those at depth
+   jumps (flying pixels), voxel-downsampled to 3 mm, DBSCAN (``eps`` 10 mm, ``min_pts`` 10;
+   the paper gives no values) and the consistency check (:func:`simbench.detectors.hudr.planes.consistent_cluster`): one dominant
+   cluster is kept, an inconsistent instance is split into its clusters;
+3. per cluster, the top plane by RANSAC (n = 3, k = 1000, t = 3 mm; Algorithm 2), its
+   corner rectangle and the paper's ``V = V_ab × V_ac``, θ, W
+   (:mod:`simbench.detectors.hudr.grasp_from_plane`), then 2F-85 candidates
+   (:mod:`simbench.detectors.hudr.candidates`);
+4. :func:`simbench.geometry.gripper.collision_free` against the observed cloud, the glass
+   instances' stand-in columns (:mod:`simbench.detectors.hudr.glass`) and the table; grasp NMS
+   3 cm / 30° (DESIGN §8); the ``top_k`` best.
+
+The paper's five-frame intersection pool needs several frames of a static scene; the
+harness gives one frame per attempt, so it is left out.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
+from simbench.api.detector import Detector, Observation
+from simbench.api.registry import register
+from simbench.api.grasps import GraspSet
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, collision_free
+from simbench.detectors.hudr.candidates import Candidates, plane_candidates
+from simbench.detectors.hudr.glass import glass_columns
+from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
+from simbench.detectors.hudr.planes import consistent_cluster, dbscan
+from simbench.geometry.pointcloud import voxel_downsample
+from simbench.detectors.hudr.segmentation import Segmentation, SegmenterConfig, segment
+
+__all__ = ["HUDRDetector"]
+
+FloatArray = NDArray[np.float64]
+
+
+@register("hudr")
+class HUDRDetector(Detector):
+    """Seed 004's HUDR pipeline with a classical segmenter (no learning, no weights)."""
+
+    def __init__(self, eps: float = 0.010, min_pts: int = 10, voxel: float = 0.003,
+                 min_cluster: int = 30, top_k: int = 50, seed: int = 0,
+                 segmenter: SegmenterConfig = SegmenterConfig(),
+                 geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
+        self.eps = eps
+        self.min_pts = min_pts
+        self.voxel = voxel
+        self.min_cluster = min_cluster
+        self.top_k = top_k
+        self.segmenter = segmenter
+        self.geometry = geometry
+        self.last_segmentation: Segmentation | None = None
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """Re-seed RANSAC (table and top planes)."""
+        self._rng = np.random.default_rng(seed)
+
+    def detect(self, obs: Observation) -> GraspSet:
+        seg = segment(obs.rgb, obs.depth, np.asarray(obs.K, dtype=np.float64), self._rng,
+                      self.segmenter)
+        self.last_segmentation = None
+        if seg is None:
+            return GraspSet.empty()
+        self.last_segmentation = seg
+        up, d = seg.table_normal, seg.table_offset
+        # Points above the table, without the depth-jump pixels (flying pixels, DESIGN §7).
+        above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0) & ~seg.depth_edges
+        K = np.asarray(obs.K, dtype=np.float64)
+        columns, _ = glass_columns(seg, K, above)
+        parts: list[Candidates] = []
+        for i in range(seg.n_instances):
+            for cluster in self._clusters(seg.points[(seg.labels == i) & above]):
+                plane = top_plane(cluster, up, self._rng)
+                if plane is None:
+                    continue
+                pg = corner_grasp(plane_rectangle(cluster, plane), away=-up)
+                support = plane.inliers.size / len(cluster)
+                parts.append(plane_candidates(pg, cluster, support, up, d, self.geometry))
+        C = Candidates.concat(parts)
+        if len(C.score) == 0:
+            return GraspSet.empty()
+        return self._filter(obs, np.vstack([seg.points[above], columns]), seg, C)
+
+    def _clusters(self, pts: FloatArray) -> list[FloatArray]:
+        """DBSCAN + consistency check on one instance's points (camera frame)."""
+        if len(pts) < self.min_cluster:
+            return []
+        pts = pts[voxel_downsample(pts, self.voxel)]
+        labels = dbscan(pts, self.eps, self.min_pts)
+        _, clusters = consistent_cluster(labels, self.min_cluster)
+        return [pts[c] for c in clusters]
+
+    def _filter(self, obs: Observation, scene: FloatArray, seg: Segmentation,
+                C: Candidates) -> GraspSet:
+        """Collision check against ``scene`` (camera frame) and the table in the world
+        frame, grasp NMS, camera-frame GraspSet."""
+        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        if len(scene) == 0:
+            return GraspSet.empty()
+        scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]
+        # Flying pixels at depth edges have few neighbours (the rule simbench antipodal uses).
+        dense = cKDTree(scene).query_ball_point(scene, 0.01, return_length=True) >= 5
+        scene = scene[dense]
+        if len(scene) == 0:
+            return GraspSet.empty()
+        # The table is horizontal in the world (DESIGN §2): its height is the world z of the
+        # foot of the perpendicular from the camera, −d·n in the camera frame.
+        table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
+        R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
+        t_w = C.t @ T[:3, :3].T + T[:3, 3]
+        poses = np.tile(np.eye(4), (len(C.score), 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
+        free = collision_free(scene, poses, C.width, C.depth, float(table_world[2]),
+                              geometry=self.geometry)
+        k = np.flatnonzero(free)
+        if k.size == 0:
+            return GraspSet.empty()
+        sel = k[grasp_nms(R_w[k], t_w[k], C.score[k], 0.03, 30.0, self.top_k)]
+        return to_camera_graspset(T, R_w[sel], t_w[sel], C.score[sel], C.width[sel],
+                                  C.depth[sel], -1, self.geometry.pad_width)

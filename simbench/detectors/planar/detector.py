@@ -1,0 +1,74 @@
+"""The detector behind ``ggcnn`` and ``grconvnet``: crop → net → maps → top-down grasps.
+
+``detect(obs)``: the centre crop of the noisy depth (and colour for RGB-D) as in training
+(:mod:`simbench.detectors.planar.crops`), one forward pass, then :func:`~simbench.detectors.planar.decode.decode_maps`:
+peaks of the smoothed Q map (NMS window ``2·min_distance+1`` crop pixels, Q > ``threshold``,
+at most ``max_grasps``) → 6-DoF grasps along the optical axis, camera frame. The returned set
+is validated (:meth:`GraspSet.validate`). Never reads ``obs.privileged``; never imports MuJoCo.
+
+The forward pass runs on ``threads`` torch threads (default 1: the benchmark runs episodes in
+parallel workers, and on a loaded 2-core machine one thread was 10× faster than torch's
+default of 2 for GR-ConvNet — 0.4 s vs 4.2 s a frame, measured here); ``None`` keeps torch's.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import torch
+
+from simbench.api.detector import Detector, Observation
+from simbench.nn.threads import torch_threads
+from simbench.api.grasps import GraspSet
+from simbench.detectors.planar.crops import centre_crop, depth_input, rgb_input
+from simbench.detectors.planar.decode import decode_maps
+from simbench.detectors.planar.nets import NetConfig, build_net
+from simbench.api.weights import policy_path
+
+__all__ = ["PlanarDetector", "load_net"]
+
+
+def load_net(path: Path | str) -> tuple[torch.nn.Module, NetConfig]:
+    """A trained planar net in eval mode and its config from ``model.pt``."""
+    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    cfg = NetConfig(**blob["config"])
+    net = build_net(cfg)
+    net.load_state_dict(blob["model"])
+    net.eval()
+    return net, cfg
+
+
+class PlanarDetector(Detector):
+    """Shared GG-CNN / GR-ConvNet detector; subclasses set ``arch`` (the policy folder name)."""
+
+    arch: ClassVar[str] = ""
+
+    def __init__(self, weights: str | Path | None = None, threshold: float = 0.1,
+                 min_distance: int = 5, max_grasps: int = 50, threads: int | None = 1) -> None:
+        path = Path(weights) if weights is not None else policy_path(self.arch)
+        self.weights = path  # hashed into a run's configuration (policies.weights_digest)
+        self.net, self.cfg = load_net(path)
+        if self.cfg.arch != self.arch:
+            raise ValueError(f"{path} holds a {self.cfg.arch} model, not {self.arch}")
+        self.threshold, self.min_distance, self.max_grasps = threshold, min_distance, max_grasps
+        self.threads = threads
+
+    def maps(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """Raw network output (4, S, S) and the crop's inpainted metric depth (S, S)."""
+        crop = centre_crop(obs.height, obs.width, self.cfg.size)
+        d_in, metric = depth_input(obs.depth, crop)
+        x = d_in[None] if self.cfg.in_channels == 1 else np.concatenate(
+            [d_in[None], rgb_input(obs.rgb, crop)])
+        with torch_threads(self.threads), torch.inference_mode():
+            out = self.net(torch.from_numpy(np.ascontiguousarray(x))[None])[0].numpy()
+        return out, metric
+
+    def detect(self, obs: Observation) -> GraspSet:
+        """Up to ``max_grasps`` top-down grasps, best Q first, camera frame."""
+        out, metric = self.maps(obs)
+        crop = centre_crop(obs.height, obs.width, self.cfg.size)
+        gs = decode_maps(out, crop, metric, obs.K, self.threshold, self.min_distance,
+                         self.max_grasps)
+        gs.validate()
+        return gs
