@@ -2,8 +2,8 @@
 
 ``get_detector(spec, **kwargs)`` resolves ``spec`` in this order:
 
-1. a built-in name registered with ``@register(name)`` (modules in ``_BUILTIN_MODULES`` are
-   imported lazily on first lookup; ones that do not exist yet are skipped);
+1. a built-in name registered with ``@register(name)`` (the modules of :data:`BUILTINS` are
+   imported lazily on first lookup);
 2. an entry point named ``spec`` in the group ``simbench.detectors``, e.g. in a plugin's
    ``pyproject.toml``: ``[project.entry-points."simbench.detectors"] mine = "pkg.mod:MyDet"``;
 3. ``"package.module:ClassName"``: import the module, take the attribute.
@@ -13,7 +13,10 @@ Options may ride in the spec as ``NAME[key=value;key=value]`` (e.g.
 (the CLI, the run manifest, spawned workers). Values are Python literals when they parse as
 one (``2``, ``0.5``, ``True``), else strings; explicit ``**kwargs`` win over spec options.
 
-The resolved class (or factory) is called with ``**kwargs``; the result must satisfy
+A class with a ``Config`` dataclass (every built-in) is called with that config filled from
+the options (:func:`simbench.api.config.build_config`: unknown keys and ill-typed values are
+a :class:`~simbench.api.config.DetectorConfigError`); any other class or factory is called
+with the options as ``**kwargs``. The result must satisfy
 :class:`~simbench.api.detector.DetectorLike`. Unknown specs raise
 :class:`UnknownDetectorError` naming the known detectors.
 """
@@ -21,6 +24,8 @@ The resolved class (or factory) is called with ``**kwargs``; the result must sat
 from __future__ import annotations
 
 import ast
+import dataclasses
+from dataclasses import dataclass
 import importlib
 import os
 import sys
@@ -28,29 +33,46 @@ from collections.abc import Callable
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any, TypeVar
 
+from simbench.api.config import build_config
 from simbench.api.detector import DetectorLike
 
 __all__ = [
+    "BUILTINS",
     "ENTRY_POINT_GROUP",
+    "Builtin",
     "UnknownDetectorError",
     "register",
+    "detector_factory",
     "get_detector",
     "list_detectors",
     "parse_spec",
     "split_specs",
+    "trainable",
 ]
 
 ENTRY_POINT_GROUP = "simbench.detectors"
-_BUILTIN_MODULES = [
-    "simbench.detectors.oracle.detector",
-    "simbench.detectors.antipodal",
-    "simbench.detectors.ga_grasp.detector",
-    "simbench.detectors.planar.ggcnn",
-    "simbench.detectors.planar.grconvnet",
-    "simbench.detectors.locnet.detector",
-    "simbench.detectors.hudr.detector",
-    "simbench.detectors.monodepth.detector",
-]
+
+
+@dataclass(frozen=True)
+class Builtin:
+    """Where a built-in detector lives: the module that registers it, and the module whose
+    ``add_train_command(tsub, name)`` adds ``simbench train NAME`` ("" for no training)."""
+
+    module: str
+    train: str = ""
+
+
+BUILTINS: dict[str, Builtin] = {
+    "oracle": Builtin("simbench.detectors.oracle.detector"),
+    "antipodal": Builtin("simbench.detectors.antipodal"),
+    "ga_grasp": Builtin("simbench.detectors.ga_grasp.detector", "simbench.detectors.ga_grasp.cli"),
+    "ggcnn": Builtin("simbench.detectors.planar.ggcnn", "simbench.detectors.planar.cli"),
+    "grconvnet": Builtin("simbench.detectors.planar.grconvnet", "simbench.detectors.planar.cli"),
+    "locnet": Builtin("simbench.detectors.locnet.detector", "simbench.detectors.locnet.cli"),
+    "hudr": Builtin("simbench.detectors.hudr.detector"),
+    "monodepth": Builtin("simbench.detectors.monodepth.detector", "simbench.detectors.monodepth.cli"),
+}
+_BUILTIN_MODULES = [b.module for b in BUILTINS.values()]
 
 _REGISTRY: dict[str, Callable[..., Any]] = {}
 _builtins_loaded = False
@@ -161,7 +183,7 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
     options: dict[str, Any] = {}
     for item in filter(None, (x.strip() for x in body.split(";"))):
         key, eq, text = item.partition("=")
-        if not eq or not key.strip().isidentifier():
+        if not eq or not all(part.isidentifier() for part in key.strip().split(".")):
             raise UnknownDetectorError(f"bad detector option {item!r} in {spec!r}: expected key=value")
         try:
             value: Any = ast.literal_eval(text.strip())
@@ -185,6 +207,16 @@ def split_specs(text: str) -> list[str]:
     return [s.strip() for s in out if s.strip()]
 
 
+def trainable() -> list[tuple[str, str]]:
+    """``(name, train module)`` of every built-in with a ``simbench train`` command."""
+    return [(name, b.train) for name, b in BUILTINS.items() if b.train]
+
+
+def detector_factory(spec: str) -> Callable[..., Any]:
+    """The class or factory ``spec`` names (options ignored), without building a detector."""
+    return _resolve(parse_spec(spec)[0])
+
+
 def get_detector(spec: str, **kwargs: Any) -> DetectorLike:
     """Instantiate the detector ``spec`` (built-in name, plugin name, or ``module:Class``,
     optionally with ``[key=value;...]`` options)."""
@@ -193,7 +225,11 @@ def get_detector(spec: str, **kwargs: Any) -> DetectorLike:
     factory = _resolve(spec)
     if not callable(factory):
         raise TypeError(f"detector {spec!r} resolved to non-callable {factory!r}")
-    det = factory(**kwargs)
+    config_cls = getattr(factory, "Config", None)
+    if isinstance(factory, type) and dataclasses.is_dataclass(config_cls):
+        det = factory(build_config(config_cls, kwargs, spec))  # type: ignore[arg-type]
+    else:
+        det = factory(**kwargs)
     missing = [a for a in ("name", "needs_privileged", "detect", "reset") if not hasattr(det, a)]
     if missing or not callable(det.detect):
         raise TypeError(

@@ -48,9 +48,10 @@ def cmd_dataset_generate(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_ap(args: argparse.Namespace) -> int:
-    """GraspNet AP of detectors on a dataset split, printed in the layout of seed 000 Table 1."""
+    """GraspNet AP of detectors on a dataset split, printed in the layout of GA-Grasp Table 1."""
     from simbench.evaluation.ap import evaluate_dataset, format_table
     from simbench.api.registry import UnknownDetectorError, split_specs
+    from simbench.api.config import DetectorConfigError
     from simbench.api.weights import MissingWeightsError
 
     root = Path(args.data)
@@ -66,7 +67,7 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
                                         top_k=args.top_k, per_object=args.per_object,
                                         detect_timeout=args.detect_timeout or None,
                                         width_margin=args.width_margin, log=log)
-        except (UnknownDetectorError, MissingWeightsError) as exc:
+        except (UnknownDetectorError, DetectorConfigError, MissingWeightsError) as exc:
             return _usage(str(exc))
         except KeyError as exc:
             return _usage(f"no such track or split in {root}: {exc}")

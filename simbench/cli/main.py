@@ -8,7 +8,6 @@ print one line to stderr and exit 2 before anything is written.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import re
@@ -16,7 +15,7 @@ import sys
 from pathlib import Path
 
 from simbench.cli.dataset import add_dataset_commands
-from simbench.detectors.ga_grasp.cli import add_learning_commands
+from simbench.cli.train import add_train_commands
 
 EXIT_USAGE = 2
 
@@ -74,14 +73,15 @@ def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Run the benchmark and print Table 4."""
-    from simbench.api.registry import UnknownDetectorError, get_detector
-    from simbench.api.weights import weights_digest
+    from simbench.api.config import DetectorConfigError
+    from simbench.api.registry import UnknownDetectorError
     from simbench.runtime.progress import make_progress
     from simbench.runtime.store import StoreError
     from simbench.runtime.run import (
         ConfigMismatchError,
         RunOptions,
         check_resumable,
+        describe_detector,
         run_benchmark,
     )
     from simbench.runtime.scheduler import RunError, ray_available
@@ -96,14 +96,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out {out} is a file, not a folder")
     try:
-        detector = get_detector(cfg.detector)  # fail before anything is written
-    except UnknownDetectorError as exc:
+        detector = describe_detector(cfg.detector)  # fail before anything is written
+    except (UnknownDetectorError, DetectorConfigError) as exc:
         raise UsageError(str(exc)) from None
     except Exception as exc:  # noqa: BLE001 - e.g. missing weights: one line, nothing written
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UsageError(f"detector {cfg.detector!r} could not be created: {first}") from None
-    cfg = dataclasses.replace(cfg, detector_weights=weights_digest(detector))  # as run_benchmark does
-    del detector
+    cfg = detector.apply(cfg)
     try:
         check_resumable(cfg, out)
     except ConfigMismatchError as exc:
@@ -115,7 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     opts = RunOptions(workers=args.workers or os.cpu_count() or 1, backend=args.backend,
                       ray_address=args.ray_address, video=args.video)
     try:
-        result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts)
+        result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts, detector=detector)
     except StoreError as exc:
         raise UsageError(str(exc)) from None
     except RunError as exc:
@@ -265,9 +264,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_detectors(args: argparse.Namespace) -> int:
-    """List the registered detectors."""
-    from simbench.api.registry import list_detectors
+    """List the registered detectors, or one detector's options."""
+    from simbench.api.registry import UnknownDetectorError, detector_factory, list_detectors
 
+    if args.name:
+        import dataclasses
+
+        from simbench.api.config import config_docs
+
+        try:
+            factory = detector_factory(args.name)
+        except UnknownDetectorError as exc:
+            raise UsageError(str(exc)) from None
+        config = getattr(factory, "Config", None)
+        if not dataclasses.is_dataclass(config):
+            print(f"{args.name}: no typed options (its keyword arguments are passed through)")
+            return 0
+        for key, kind, default, doc in config_docs(config):  # type: ignore[arg-type]
+            print(f"{key:<24} {kind:<18} {default!r:<14} {doc}")
+        return 0
     for name, description in list_detectors():
         print(f"{name:<14} {description}")
     return 0
@@ -378,10 +393,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("detectors", help="list registered detectors, one line each")
+    p = sub.add_parser("detectors", help="list registered detectors, one line each; with NAME, its options")
+    p.add_argument("name", nargs="?", default=None,
+                   help="a detector: print its options (NAME[key=value;...]) with type, default and doc")
     p.set_defaults(func=cmd_detectors)
     add_dataset_commands(sub)
-    add_learning_commands(sub)
+    add_train_commands(sub)
     return parser
 
 

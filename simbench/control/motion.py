@@ -7,9 +7,9 @@ s ∈ [0, 1] with a smooth (minimum-jerk) time law s(τ) = 10τ³ − 15τ⁴ + 
 limits: the minimum-jerk profile peaks at ds/dτ = 1.875 (at τ = ½), so
 T = 1.875 · max(‖Δp‖ / v_max, Δθ / ω_max). Its peak acceleration is 5.77 · Δ / T².
 
-The translate-then-rotate approach of seed 000 A.4 is three segments: translate to the
-pre-grasp point keeping the initial orientation, rotate in place to the grasp orientation,
-then advance along the approach axis to the grasp pose.
+The translate-then-rotate approach of GA-Grasp Appendix A.4 (docs/references.md) is three
+segments: translate to the pre-grasp point keeping the initial orientation, rotate in place to
+the grasp orientation, then advance along the approach axis to the grasp pose.
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ class Segment:
 
 def translate_then_rotate(start: np.ndarray, pregrasp: np.ndarray, grasp: np.ndarray,
                           limits: SpeedLimits) -> list[Segment]:
-    """The seed 000 A.4 approach: translate (orientation kept), rotate, advance."""
+    """The GA-Grasp Appendix A.4 approach: translate (orientation kept), rotate, advance."""
     translated = pose_matrix(start[:3, :3], pregrasp[:3, 3])
     return [
         Segment.between(start, translated, limits.linear, limits.angular, "translate"),

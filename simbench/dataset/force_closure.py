@@ -1,7 +1,7 @@
 """Two-contact force closure (antipodal test) of parallel-jaw grasps on a mesh.
 
-Grasp frame as in DESIGN §2: x approach, y closing, z = x × y, centre ``t``, fingertips at
-``x = depth``, fingers at ``y = ±width/2``. The fingers close along y; the pads cover
+Grasp frame as in docs/conventions.md: x approach, y closing, z = x × y, centre ``t``,
+fingertips at ``x = depth``, fingers at ``y = ±width/2``. The fingers close along y; the pads cover
 ``x ∈ [depth − pad_length, depth]`` and ``|z| ≤ pad_width/2``.
 
 **Contacts** are found by casting *closing lines* through the mesh (exact, see
@@ -46,7 +46,7 @@ LEVEL_STEP = 0.010
 LEVEL_PHASE = 0.0075
 Z_OFFSETS = (-0.005, 0.0, 0.005)
 TOUCH_DEPTH = 0.0015
-LABEL_MUS = np.round(np.arange(1, 11) * 0.1, 1)   # seed 000 A.2.2: μ = 0.1 … 1.0
+LABEL_MUS = np.round(np.arange(1, 11) * 0.1, 1)   # GA-Grasp A.2.2: μ = 0.1 … 1.0
 
 
 def closing_lines(depths: FloatArray, pad_length: float,

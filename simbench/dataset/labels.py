@@ -1,4 +1,4 @@
-"""Object-level grasp labels (seed 000 Appendix A.2.2, after GraspNet-1Billion), cached.
+"""Object-level grasp labels (GA-Grasp Appendix A.2.2, after GraspNet-1Billion), cached.
 
 For one object mesh, in its own frame:
 

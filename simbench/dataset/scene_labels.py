@@ -1,8 +1,8 @@
-"""Scene-level grasp labels (seed 000 Appendix A.2.3).
+"""Scene-level grasp labels (GA-Grasp Appendix A.2.3; docs/references.md).
 
 Object labels (object frame, :mod:`labels`) are moved by each object's settled pose into the
 world; a grasp is removed when the AP gripper (:data:`~simbench.dataset.protocol.AP_GEOMETRY`)
-collides with the table plane (the seed's fitted operation plane is exactly known here: the
+collides with the table plane (GA-Grasp's fitted operation plane is exactly known here: the
 table top ``z = table_height``) or with any object's samples, or when its pads hold no sample.
 Per view, the labels whose centre projects inside the image (in front of the camera) are the
 view's labels (:func:`in_view`).

@@ -1,6 +1,12 @@
-"""Classical antipodal grasp detector on the single-view depth cloud (GPD / Dex-Net style).
+"""Antipodal: classical antipodal grasp detector on the single-view depth cloud.
 
-Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground truth):
+Source: the GPD / Dex-Net 2.0 sample-then-test family, antipodal test of Nguyen 1988
+(docs/references.md: GPD, Dex-Net 2.0, Nguyen 1988).
+Inputs: ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` only (no RGB); not privileged.
+Simplified: reproduces neither paper: no learned candidate ranking, an analytic score instead.
+Weights and card: none (no learning); docs/detectors/antipodal.md.
+
+Pipeline:
 
 1. back-project the depth (0 = invalid) to a world cloud; normals from the depth image with
    the stencil of :func:`simbench.geometry.pointcloud.normals_from_depth`, evaluated only at
@@ -27,14 +33,15 @@ Sees only ``obs.depth``, ``obs.K`` and ``obs.world_T_cam`` (no RGB, no ground tr
 6. :func:`simbench.geometry.gripper.collision_free` against the cloud (the target's points
    included, the closing region is not part of the gripper) and the table plane;
 7. score = antipodality · verticality · height · clearance · opening margin; grasp NMS
-   3 cm / 30° (DESIGN §8), top ``top_k``.
+   3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 On glass the depth is missing or shows the table behind it, so this detector misses
 transparent objects: that is the gap the benchmark measures.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +53,7 @@ from simbench.geometry.antipodal import (
     grasp_rotations,
     to_camera_graspset,
 )
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
 from simbench.api.registry import register
 from simbench.api.grasps import GraspSet
@@ -58,21 +66,41 @@ from simbench.geometry.gripper import (
     lowest_fingertip_z,
 )
 
-__all__ = ["AntipodalDetector", "pixel_normals"]
+__all__ = ["AntipodalConfig", "AntipodalDetector", "pixel_normals"]
 
 FloatArray = NDArray[np.float64]
 HALF_WINDOW = 0.0425
+
+
+@dataclass(frozen=True)
+class AntipodalConfig:
+    """Options of :class:`AntipodalDetector` (``antipodal[key=value;...]``)."""
+
+    n_seeds: int = option(200, "seed points sampled per frame")
+    n_angles: int = option(12, "closing angles per vertical approach")
+    n_tilted_angles: int = option(6, "closing angles per tilted approach")
+    tilts_deg: tuple[float, ...] = option((20.0,), "tilts of the non-vertical approaches (deg)")
+    n_azimuths: int = option(4, "azimuths per tilt")
+    pad_depths: tuple[float, ...] = option((0.02, 0.03), "finger-pad depths below the seed point tried (m)")
+    mu: float = option(0.5, "friction coefficient of the antipodal cone test")
+    voxel: float = option(0.004, "voxel size of the down-sampled cloud (m)")
+    neighbours: int = option(1024, "most cloud points examined around a seed")
+    top_k: int = option(100, "grasps returned, best first")
+    seed: int = option(0, "extra sampling seed mixed into the episode's (0: the episode's alone)")
+    geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
 
 
 @register("antipodal")
 class AntipodalDetector(Detector):
     """Classical antipodal sampling on the depth cloud (GPD / Dex-Net style, no learning)."""
 
-    def __init__(self, n_seeds: int = 200, n_angles: int = 12, n_tilted_angles: int = 6,
-                 tilts_deg: tuple[float, ...] = (20.0,), n_azimuths: int = 4,
-                 pad_depths: tuple[float, ...] = (0.02, 0.03), mu: float = 0.5,
-                 voxel: float = 0.004, neighbours: int = 1024, top_k: int = 100, seed: int = 0,
-                 geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
+    Config = AntipodalConfig
+
+    def __init__(self, config: AntipodalConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(AntipodalConfig, config, options, "antipodal")
+        n_seeds, n_angles, n_tilted_angles = cfg.n_seeds, cfg.n_angles, cfg.n_tilted_angles
+        tilts_deg, n_azimuths, pad_depths, mu = cfg.tilts_deg, cfg.n_azimuths, cfg.pad_depths, cfg.mu
+        voxel, neighbours, top_k, seed, geometry = cfg.voxel, cfg.neighbours, cfg.top_k, cfg.seed, cfg.geometry
         self.n_seeds = n_seeds
         dirs = approach_directions(tilts_deg, n_azimuths)
         self.rotations = np.concatenate([grasp_rotations(dirs[:1], n_angles),

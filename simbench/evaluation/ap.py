@@ -1,4 +1,5 @@
-"""GraspNet-style AP of a detector on a simbench dataset (DESIGN §8; Fang et al. 2020).
+"""GraspNet-style AP of a detector on a simbench dataset (GraspNet-1Billion, Fang et al. 2020;
+docs/evaluation.md).
 
 Per view, from the detector's camera-frame grasps (widths clipped to [0, 85 mm]):
 
@@ -256,7 +257,7 @@ def evaluate_dataset(detector: str, root: Path, split: str = "test", tracks: tup
 
 
 def format_table(results: list[TrackAP]) -> str:
-    """Seed 000 Table 1 layout (Methods | AP % | AP_0.8 % | AP_0.4 %), one block per track."""
+    """GA-Grasp Table 1 layout (Methods | AP % | AP_0.8 % | AP_0.4 %), one block per track."""
     lines = []
     for track in dict.fromkeys(r.track for r in results):
         rows = [r for r in results if r.track == track]

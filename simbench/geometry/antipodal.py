@@ -1,6 +1,6 @@
 """Grasp-frame sampling, grasp NMS and frame conversion shared by the built-in detectors.
 
-Grasp frames follow DESIGN §2 (GraspNet): columns ``x`` approach, ``y`` closing,
+Grasp frames follow docs/conventions.md (GraspNet): columns ``x`` approach, ``y`` closing,
 ``z = x × y``. Approach directions come from above the table: world −z tilted by ``φ``
 toward azimuth ``α``, ``a = (sin φ cos α, sin φ sin α, −cos φ)``; the closing axis turns
 in the plane ⊥ ``a`` by the in-plane angle ``θ ∈ [0, π)`` (``θ + π`` is the same two-finger
@@ -81,7 +81,7 @@ def rotation_angle(Ra: FloatArray, Rb: FloatArray, symmetric: bool = True) -> Fl
 
 def grasp_nms(R: FloatArray, t: FloatArray, scores: FloatArray, dist: float = 0.03,
               angle_deg: float = 30.0, max_keep: int | None = None) -> NDArray[np.intp]:
-    """Greedy grasp NMS (GraspNet, DESIGN §8: 3 cm / 30°); kept indices, best score first.
+    """Greedy grasp NMS (GraspNet-1Billion: 3 cm / 30°); kept indices, best score first.
 
     A grasp is suppressed when a better kept grasp has its centre within ``dist`` *and* its
     rotation within ``angle_deg`` (finger-swap symmetric).

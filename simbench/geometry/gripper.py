@@ -1,6 +1,6 @@
 """Box model of the Robotiq 2F-85 for grasp collision checks (pure numpy + scipy, no MuJoCo).
 
-Everything is expressed in the GraspNet grasp frame (DESIGN §2): x approach, y closing,
+Everything is expressed in the GraspNet grasp frame (docs/conventions.md): x approach, y closing,
 z = x × y, grasp centre ``t`` at the origin, fingertips at ``x = depth``. Writing
 ``u = x − depth`` (u ≤ 0 behind the fingertips) and ``o = min(width + clearance, max_opening)``
 for the pre-shaped opening (the executor opens to width + 0.02 before approaching), the
@@ -14,7 +14,8 @@ finger boxes + palm box) but sized from ``assets/robot/panda_2f85.xml``:
 - camera        u ∈ [−camera_back − camera_length, −camera_back], |y| ≤ camera_width/2,
                 z ∈ camera_z ± camera_thickness/2 (D435i beside the housing, at −z);
 
-and the *closing region* (where the object must be, DESIGN §8 "empty grasps fail")
+and the *closing region* (where the object must be: GraspNet AP counts empty grasps as
+failures, docs/evaluation.md)
 u ∈ [−pad_length, 0], |y| ≤ width/2, |z| ≤ pad_width/2.
 
 The approach is a straight line along +x (the executor comes from a pre-grasp point 0.10 m

@@ -5,7 +5,7 @@ coordinates) with z-depth ``z`` is the camera-frame point
 
     X = z · K⁻¹ [u, v, 1]ᵀ = ((u − cx) z / fx, (v − cy) z / fy, z).
 
-Depth is float32 metres with 0 = invalid (DESIGN §2); invalid pixels give the zero point
+Depth is float32 metres with 0 = invalid (docs/conventions.md); invalid pixels give the zero point
 and the zero normal.
 """
 from __future__ import annotations

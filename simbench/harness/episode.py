@@ -1,4 +1,4 @@
-"""One clear-the-table episode (DESIGN §4): observe → detect → select → execute → judge.
+"""One clear-the-table episode (docs/evaluation.md): observe → detect → select → execute → judge.
 
 :class:`SceneRuntime` holds what is built once per scene (model, physics state, camera,
 noise model, IK/executor); :func:`run_episode` plays one trial of it with a detector and

@@ -1,4 +1,4 @@
-"""The judge: one attempt's outcome from what physics did (DESIGN §3, §4 step 5).
+"""The judge: one attempt's outcome from what physics did (docs/evaluation.md).
 
 Outcomes, checked in this order:
 

@@ -1,6 +1,6 @@
 """``simbench scene``: write one trial's wrist frame and model files for inspection.
 
-Files (DESIGN §3): ``rgb.png``; ``depth.png`` (noisy depth as 16-bit millimetres, 0 =
+Files: ``rgb.png``; ``depth.png`` (noisy depth as 16-bit millimetres, 0 =
 invalid — the RealSense/GraspNet/TransCG convention); ``depth.npy`` (noisy float32 metres,
 exactly what a detector gets); ``scene.xml`` and ``scene.mjb`` (the compiled model, meshes
 embedded); ``qpos.npy`` (the settled state at capture). Also ``depth_clean.npy``,

@@ -1,6 +1,6 @@
 """``simbench run``: every episode of a configuration, on W workers, into a run directory.
 
-Run directory (DESIGN §3): ``manifest.json`` (configuration and its hash, seeds, versions,
+Run directory: ``manifest.json`` (configuration and its hash, seeds, versions,
 git revision, machine, one entry per session), ``results.jsonl`` (the crash-safe store,
 :mod:`simbench.runtime.store`), and derived from it ``attempts.parquet``,
 ``episodes.parquet``, ``report.md``, ``table4.csv``, ``table4.tex`` (and ``videos/`` with
@@ -50,11 +50,13 @@ from simbench.files import atomic_path, atomic_write
 
 __all__ = [
     "ConfigMismatchError",
+    "DetectorInfo",
     "RunConfig",
     "RunOptions",
     "RunResult",
     "check_resumable",
     "config_from_manifest",
+    "describe_detector",
     "load_manifest",
     "run_benchmark",
     "sorted_tables",
@@ -81,7 +83,8 @@ class RunConfig:
     seed: int = 0
     detect_timeout: float | None = 30.0  # seconds; None = no limit
     suite_toml: str = ""  # the suite file's text, kept in the manifest so --resume can rebuild it
-    detector_weights: str = ""  # digest of the detector's weights file (policies.weights_digest); "" = none
+    detector_weights: str = ""  # digest of the detector's weights file (weights_digest); "" = none
+    detector_config: str = ""  # the detector's resolved Config as canonical JSON; "" = it has none
 
     def episode_keys(self) -> list[EpisodeKey]:
         return [(t, s, k) for t in self.tracks for s in range(1, self.scenes + 1) for k in range(self.trials)]
@@ -93,11 +96,48 @@ class RunConfig:
                "trials": self.trials, "seed": self.seed, "detect_timeout": self.detect_timeout}
         if self.detector_weights:  # only learned detectors: older weightless runs keep their hash
             out["detector_weights"] = self.detector_weights
+        if self.detector_config:  # a changed default of a detector option changes the hash
+            out["detector_config"] = json.loads(self.detector_config)
         return out
 
     def config_hash(self) -> str:
         text = json.dumps(self.hashed(), sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class DetectorInfo:
+    """What the driver learns by building the detector once, before any worker starts."""
+
+    name: str
+    needs_privileged: bool
+    cls: str  # module.Class
+    weights: str  # weights_digest, "" without weights
+    config: dict[str, Any] | None  # the resolved Config as JSON data; None when the class has none
+
+    def apply(self, cfg: RunConfig) -> RunConfig:
+        """``cfg`` with this detector's weights digest and resolved config, both hashed."""
+        text = json.dumps(self.config, sort_keys=True) if self.config is not None else ""
+        return dataclasses.replace(cfg, detector_weights=self.weights, detector_config=text)
+
+    def manifest(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "needs_privileged": self.needs_privileged, "class": self.cls}
+        if self.config is not None:
+            out["config"] = self.config
+        return out
+
+
+def describe_detector(spec: str) -> DetectorInfo:
+    """Build the detector of ``spec`` once (fails here on a bad spec, missing weights...) and
+    describe it; the workers build their own copies."""
+    from simbench.api.config import config_dict
+    from simbench.api.registry import get_detector
+
+    det = get_detector(spec)
+    config = getattr(det, "config", None)
+    return DetectorInfo(name=getattr(det, "name", spec), needs_privileged=bool(getattr(det, "needs_privileged", False)),
+                        cls=f"{type(det).__module__}.{type(det).__qualname__}", weights=weights_digest(det),
+                        config=config_dict(config) if dataclasses.is_dataclass(config) else None)
 
 
 @dataclass(frozen=True)
@@ -264,19 +304,18 @@ def _default_episode_timeout(cfg: RunConfig) -> float:
 
 
 def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str], None] | None = None,
-                  options: RunOptions | None = None) -> RunResult:
-    """Play every episode not yet in ``out``'s store, then write the tables and the report."""
-    from simbench.api.registry import get_detector
+                  options: RunOptions | None = None, detector: DetectorInfo | None = None) -> RunResult:
+    """Play every episode not yet in ``out``'s store, then write the tables and the report.
 
+    ``detector``: the :func:`describe_detector` of ``cfg.detector`` when the caller already
+    built it (the CLI does, to fail before writing anything); built here otherwise.
+    """
     opts = options or RunOptions()
     display = progress if isinstance(progress, Progress) else PlainProgress(progress)
-    detector = get_detector(cfg.detector)  # fails here, before any worker starts
-    cfg = dataclasses.replace(cfg, detector_weights=weights_digest(detector))
+    described = detector or describe_detector(cfg.detector)  # fails here, before any worker starts
+    cfg = described.apply(cfg)
     resuming = check_resumable(cfg, out)
-    info = {"name": getattr(detector, "name", cfg.detector),
-            "needs_privileged": bool(getattr(detector, "needs_privileged", False)),
-            "class": f"{type(detector).__module__}.{type(detector).__qualname__}"}
-    del detector
+    info = described.manifest()
     out.mkdir(parents=True, exist_ok=True)
     store = ResultsStore(out).open(cfg.config_hash())
     try:

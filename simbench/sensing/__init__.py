@@ -1,7 +1,7 @@
 """Wrist RGB-D sensing: rendering, intrinsics, point clouds and normals, depth noise.
 
 ``RGBDCamera`` renders clean ``RGBDFrame`` s (OpenCV camera frame); ``DepthNoise`` turns the
-clean depth into what a RealSense D435-like sensor reports, per material (DESIGN §7).
+clean depth into what a RealSense D435-like sensor reports, per material (docs/conventions.md).
 
 Names are imported lazily (PEP 562 ``__getattr__``): ``simbench.geometry.pointcloud`` and the
 noise models are pure numpy, so detectors may use them without pulling in MuJoCo, which only

@@ -1,6 +1,6 @@
 """Depth noise by material: which model each pixel gets, and the combined, seeded result.
 
-Models (DESIGN §7): ``none`` (clean depth), ``d435`` (opaque active stereo,
+Models (docs/conventions.md): ``none`` (clean depth), ``d435`` (opaque active stereo,
 :mod:`noise_opaque`), ``transparent`` (:mod:`noise_transparent`, then d435 on what is valid),
 ``specular`` (:mod:`noise_specular` holes, then d435). Each pixel's model follows its object's
 material kind (``general``, ``glossy``, ``transparent``); pixels of no object (table, bin,

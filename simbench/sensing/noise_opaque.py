@@ -6,7 +6,7 @@ in the left imager's frame). With ``f`` the focal length in pixels, disparity an
     d = f b / z,    σ_z = z² σ_d / (f b)
 
 where ``σ_d`` is the matcher's sub-pixel RMS (D400 Series datasheet, "depth RMS error" formula:
-RMS = distance² · subpixel / (focal length · baseline), subpixel ≈ 0.08 px; DESIGN §5).
+RMS = distance² · subpixel / (focal length · baseline), subpixel ≈ 0.08 px; docs/robot.md).
 
 Effects, applied in this order to the geometry the sensor sees:
 
@@ -19,7 +19,7 @@ Effects, applied in this order to the geometry the sensor sees:
    match. In the right image a left pixel ``u`` lands at ``r(u) = u − d(u)``; it is
    occluded when a pixel further right lands further left, ``min_{u' > u} r(u') < r(u)``.
    The band sits left of each foreground edge and is ``f b (1/z_near − 1/z_far)`` px wide;
-4. range limits (``min_range_m``: D435 min-Z at 640×480, DESIGN §5) and dropout speckle.
+4. range limits (``min_range_m``: D435 min-Z at 640×480, docs/robot.md) and dropout speckle.
 """
 from __future__ import annotations
 
@@ -47,14 +47,14 @@ __all__ = [
 class D435Params:
     """Parameters of :func:`apply_d435` (suite table ``[noise.d435]``)."""
 
-    baseline_m: float = 0.050  # D435 stereo baseline, datasheet / DESIGN §5
+    baseline_m: float = 0.050  # D435 stereo baseline, datasheet (docs/robot.md)
     subpixel_px: float = 0.08  # RMS disparity error, datasheet depth-RMS formula
     noise_corr_px: float = 1.0  # correlation of the disparity error (assumed ~ matching window)
     # Disparity resolution: assumed 1/32 px (5 fractional bits); its RMS step/√12 ≈ 0.009 px
     # is an order below subpixel_px.
     disparity_step_px: float = 1.0 / 32.0
     depth_unit_m: float = 0.001  # z16 output in 1 mm units (librealsense default depth scale)
-    min_range_m: float = 0.17  # min-Z at 640×480 (DESIGN §5)
+    min_range_m: float = 0.17  # min-Z at 640×480 (docs/robot.md)
     max_range_m: float = 10.0  # datasheet "up to 10 m"; beyond it nothing is reported
     stereo_shadows: bool = True
     # Pixels with no right-image view at all (left border band, width f·b/z). Off by default:

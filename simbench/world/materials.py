@@ -1,6 +1,6 @@
 """Object materials: appearance (for the renderer) and physics (density, friction).
 
-A `Material` is one of three kinds, matching the benchmark's tracks (DESIGN.md §6):
+A `Material` is one of three kinds, matching the benchmark's tracks:
 
 - ``general``: opaque, diffuse, varied colour (plastic, cardboard, ceramic, wood, paint);
 - ``glossy``: specular and reflective (glazed ceramic, polished aluminium, lacquered plastic);

@@ -41,7 +41,7 @@ MASS_RANGE = (0.02, 0.5)
 _MAX_DRAWS = 50
 
 # Family mix per track: the transparent track leans to glassware (glasses, cups, bottles,
-# bowls, jars) like seed 000's transparent scenes; the general track to household items.
+# bowls, jars) like GA-Grasp's transparent scenes; the general track to household items.
 TRACK_WEIGHTS: dict[str, dict[str, float]] = {
     "transparent": {"bottle": 2, "cup": 2, "glass": 3, "bowl": 1.5, "jar": 1.5, "box": 1,
                     "can": 0.5, "mug": 1, "irregular": 0.5},

@@ -6,7 +6,7 @@ counts, families and material mix. Parsing is strict: an unknown key or a wrong 
 :class:`SuiteError` with a one-line message naming the key, so a typo never silently falls
 back to a default.
 
-Seeding (DESIGN §3): a scene's object set is a function of (suite, track, scene index); a
+Seeding (docs/evaluation.md): a scene's object set is a function of (suite, track, scene index); a
 trial's layout and noise are a function of (suite, track, scene, trial, seed). Both derive
 from :func:`stable_seed`, which hashes strings with CRC32 (Python's ``hash`` is salted).
 """
@@ -111,7 +111,7 @@ class CameraConfig:
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    """Episode protocol (DESIGN §4); defaults are seed 000 A.4."""
+    """Episode protocol (docs/evaluation.md); defaults are GA-Grasp Appendix A.4's."""
 
     max_attempts_factor: float = 2.0  # max attempts = factor × objects
     consecutive_failures: int = 0  # 0 = no limit; the VGN preset uses 2

@@ -1,6 +1,6 @@
 """One trial of a scene: seeded layout, robot at its observation pose, ready to sense.
 
-Seeds (DESIGN §3): the object set comes from (suite, track, scene); a trial's layout and its
+Seeds (docs/evaluation.md): the object set comes from (suite, track, scene); a trial's layout and its
 sensor noise come from (suite, track, scene, trial, seed), through independent streams so that
 changing the noise model never changes the layout.
 """

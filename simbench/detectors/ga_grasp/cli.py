@@ -1,9 +1,8 @@
-"""``simbench train ga_grasp`` (added to the main parser by :func:`add_learning_commands`)."""
+"""``simbench train ga_grasp``: the parser (:func:`add_train_command`) and the command."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -11,16 +10,7 @@ from typing import Any
 from simbench.api.argtypes import positive_float as _positive_float
 from simbench.api.argtypes import positive_int as _positive_int
 
-__all__ = ["add_learning_commands"]
-
-# Other models' ``simbench train MODEL`` commands: each module defines
-# ``add_train_command(tsub)`` that adds its sub-parser; modules not present are skipped.
-_TRAIN_COMMAND_MODULES = (
-    "simbench.detectors.planar.cli",
-    "simbench.detectors.locnet.cli",
-    "simbench.detectors.monodepth.cli",
-)
-
+__all__ = ["add_train_command"]
 
 def _usage(message: str) -> int:
     print(f"simbench: error: {message}", file=sys.stderr)
@@ -94,18 +84,16 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_learning_commands(sub: Any) -> None:
-    """Register ``train ga_grasp`` on the main parser's sub-parsers."""
-    p = sub.add_parser("train", help="train learned detectors on a simbench dataset: `train ga_grasp`, `train ggcnn`, ...")
-    tsub = p.add_subparsers(dest="train_command", required=True, metavar="MODEL", parser_class=type(p))
-    g = tsub.add_parser("ga_grasp", help="train GA-Grasp (seed 000) on a dataset's train split (resumable)")
+def add_train_command(tsub: Any, name: str = "ga_grasp") -> None:
+    """Add ``train ga_grasp`` to the ``simbench train`` sub-parsers."""
+    g = tsub.add_parser(name, help="train GA-Grasp on a dataset's train split (resumable)")
     g.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
     g.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
     g.add_argument("--steps", type=_positive_int, default=1000, help="total optimiser steps (default 1000)")
     g.add_argument("--batch-size", type=_positive_int, default=2, help="views per step (default 2)")
     g.add_argument("--lr", type=_positive_float, default=1e-3, help="initial learning rate, cosine decay (default 1e-3)")
     g.add_argument("--width-multiplier", type=_positive_float, default=1.0,
-                   help="network channel multiplier (default 1.0 = seed 000's network)")
+                   help="network channel multiplier (default 1.0 = the GA-Grasp paper's network)")
     g.add_argument("--points", type=_positive_int, default=20000, help="points sampled per view (default 20000)")
     g.add_argument("--seeds", type=_positive_int, default=1024, help="FPS seeds M (default 1024)")
     g.add_argument("--modalities", default="rgb,depth,normal",
@@ -129,11 +117,3 @@ def add_learning_commands(sub: Any) -> None:
                    help="grasp head seed grouping: GSNet's cylinder crop (default) or none (the 5250-step weights)")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")
     g.set_defaults(func=cmd_train_ga_grasp)
-    for module in _TRAIN_COMMAND_MODULES:
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name is not None and module.startswith(exc.name):
-                continue  # that model's package is not part of this install
-            raise
-        mod.add_train_command(tsub)

@@ -32,7 +32,7 @@ class GraspViewDataset(Dataset):  # type: ignore[type-arg]
         root: dataset folder.
         split: ``train`` / ``test`` (by ``split.json``) or ``all``.
         config: network config (points, voxel size, V, A, D).
-        modalities: feature groups kept (others zeroed; seed Table 3).
+        modalities: feature groups kept (others zeroed; GA-Grasp Table 3).
         seed: base seed of the point sampling; item i without an explicit
             ``sample_seed`` uses ``crc32(seed, i)``.
         graspable_radius: see :mod:`simbench.detectors.ga_grasp.targets`.

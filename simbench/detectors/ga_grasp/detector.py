@@ -1,6 +1,6 @@
-"""GA-Grasp (seed 000): the geometry-aware sparse U-Net detector with the shipped weights.
+"""GA-Grasp: the geometry-aware sparse U-Net detector with the shipped weights.
 
-Per frame (seed 000 §3, inference):
+Per frame (GA-Grasp §3, inference; docs/references.md):
 
 1. the **noisy** depth is back-projected; ``num_points`` (20 000) points are sampled with the
    ``reset`` seed and voxelised at 5 mm with RGB ⊕ normal ⊕ xyz features
@@ -26,12 +26,12 @@ Per frame (seed 000 §3, inference):
    (:func:`simbench.geometry.depth_holes.local_hole_share`: failed depth on a surface, as on
    glass, not an opaque edge's thin stereo shadow; the unseen object may be wider than its
    filled front) (:func:`simbench.geometry.gripper.enclosing_widths`)
-   — simbench post-processing steps, not seed 000's: the shipped width head has not learned
+   — simbench post-processing steps, not the paper's: the shipped width head has not learned
    more than the mean width (model card); ``width="net"`` keeps the network's widths;
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.geometry.gripper.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
-6. grasp NMS 3 cm / 30° (DESIGN §8), top ``top_k``.
+6. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 The step-3/4 settings were chosen on training scenes 101–110 (2 views each, `simbench eval-ap
 --split train --max-scenes 10 --max-views 2`), never on the test split: docs/detectors/ga_grasp.md.
@@ -42,7 +42,9 @@ or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never g
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -58,11 +60,12 @@ from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.head import decode_grasps
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
+from simbench.api.config import option, resolve_config
 from simbench.api.weights import policy_path
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
 from simbench.geometry.pointcloud import estimate_table_height, depth_to_valid_points
 
-__all__ = ["GAGraspDetector", "load_model"]
+__all__ = ["GAGraspDetector", "GAGraspDetectorConfig", "load_model"]
 
 
 def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple[str, ...]]:
@@ -76,17 +79,42 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple
     return net.to(device).eval(), tuple(blob.get("modalities", ("rgb", "depth", "normal")))
 
 
+@dataclass(frozen=True)
+class GAGraspDetectorConfig:
+    """Options of :class:`GAGraspDetector` (``ga_grasp[key=value;...]``); steps as in the module doc."""
+
+    weights: str | None = option(None, "model.pt to load (default policies/ga_grasp/model.pt)")
+    per_seed: int = option(4, "best (angle, depth) cells decoded per seed (step 2)")
+    top_k: int = option(100, "grasps returned after NMS (step 6)")
+    min_score: float = option(0.0, "grasps scoring at or below this are dropped")
+    collision_check: bool = option(True, "remove grasps whose gripper hits the cloud or table (step 5)")
+    threads: int | None = option(None, "torch threads inside detect (None or 0: unchanged)")
+    seed: int = option(0, "point-sampler seed until the first reset")
+    width: Literal["cloud", "net"] = option("cloud", "re-measure widths on the cloud, or keep the network's (step 4)")
+    width_margin: float = option(0.02, "added to a cloud-measured width (m)")
+    cloud: Literal["full", "voxels"] = option("full", "cloud of steps 4-5: filled depth, or the network's voxels")
+    cloud_points: int = option(40000, "most points of the full cloud")
+    candidates: int = option(2048, "best-scored grasps kept for steps 4-6")
+    fill_holes_px: int = option(15, "depth holes filled up to this many pixels deep for steps 4-5")
+    hole_margin: float = option(0.02, "extra width where filled points lie between the pads (m)")
+    hole_density: float = option(0.15, "share of missing depth around a grasp that adds hole_margin")
+    input_fill_px: int = option(15, "network-input hole filling depth in pixels (0: off)")
+    input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
+
+
 @register("ga_grasp")
 class GAGraspDetector(Detector):
-    """GA-Grasp (seed 000): RGB + depth + normal sparse U-Net, trained on simbench data."""
+    """GA-Grasp: RGB + depth + normal sparse U-Net, trained on simbench data."""
 
-    def __init__(self, weights: str | Path | None = None, per_seed: int = 4, top_k: int = 100,
-                 min_score: float = 0.0, collision_check: bool = True, threads: int | None = None,
-                 seed: int = 0, width: str = "cloud", width_margin: float = 0.02,
-                 cloud: str = "full", cloud_points: int = 40000, candidates: int = 2048,
-                 fill_holes_px: int = 15, hole_margin: float = 0.02,
-                 hole_density: float = 0.15, input_fill_px: int = 15,
-                 input_fill_min_share: float = 0.3) -> None:
+    Config = GAGraspDetectorConfig
+
+    def __init__(self, config: GAGraspDetectorConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(GAGraspDetectorConfig, config, options, "ga_grasp")
+        weights, per_seed, top_k, min_score = cfg.weights, cfg.per_seed, cfg.top_k, cfg.min_score
+        collision_check, threads, seed, width = cfg.collision_check, cfg.threads, cfg.seed, cfg.width
+        width_margin, cloud, cloud_points, candidates = cfg.width_margin, cfg.cloud, cfg.cloud_points, cfg.candidates
+        fill_holes_px, hole_margin, hole_density = cfg.fill_holes_px, cfg.hole_margin, cfg.hole_density
+        input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):

@@ -1,6 +1,6 @@
-"""GA-Grasp grasp head (seed paper 000, §3.4) and decoding to GraspNet 17-column rows.
+"""GA-Grasp grasp head (GA-Grasp §3.4) and decoding to GraspNet 17-column rows.
 
-Seed §3.4: "we apply the MLP to the sampled seed points to generate two outputs:
+GA-Grasp §3.4 (docs/references.md): "we apply the MLP to the sampled seed points to generate two outputs:
 M × C residual features for grasp generation and M × V vectors for view-wise
 graspable landscapes ... the output size is M × (A × D × 2)" (score, width).
 
@@ -9,7 +9,7 @@ What is implemented (simplifications documented):
 * **View-wise graspable landscape** (GSNet ApproachNet): a shared MLP
   ``C_in → C → C + V``; the first C channels are a residual ``r`` added to the
   seed feature, the last V channels are the landscape logits ``ℓ_v`` (regressed
-  to the GT view graspness with smooth-L1, seed §3.5).
+  to the GT view graspness with smooth-L1, GA-Grasp §3.5).
 * **View selection**: training uses the ground-truth view ``v*`` when given;
   inference ``v̂ = argmax_v ℓ_v`` (GSNet).
 * **Grasp prediction**: an MLP on ``[f + r] ⊕ E(u_v̂) ⊕ g`` where ``E`` is a
@@ -89,7 +89,7 @@ class CylinderGroup(nn.Module):
 
 
 class GraspHead(nn.Module):
-    """View landscape + per-(angle, depth) score/width head (seed §3.4).
+    """View landscape + per-(angle, depth) score/width head (GA-Grasp §3.4).
 
     ``forward(seed_feats (B, M, C_in), view_idx=None)`` (``seed_feats[..., :3]`` = the
     seeds' xyz, as :class:`~simbench.detectors.ga_grasp.net.GAGraspNet` builds them) returns ``view_logits``

@@ -1,8 +1,8 @@
-"""GA-Grasp multi-task loss, eq. (1) of seed paper 000 (§3.5).
+"""GA-Grasp multi-task loss, eq. (1) of GA-Grasp §3.5 (docs/references.md).
 
     L = α L_gp + β L_v + γ (L_a + L_d + L_s) + λ L_w                      (1)
 
-The seed fixes the loss *types* — BCEWithLogits for L_gp, CrossEntropy for L_a,
+The paper fixes the loss *types* — BCEWithLogits for L_gp, CrossEntropy for L_a,
 L_d, L_s, Smooth-L1 for L_v and L_w — but neither the weights nor the exact
 targets.  Choices made here (documented deviations are marked †):
 
@@ -26,11 +26,11 @@ targets.  Choices made here (documented deviations are marked †):
       predict.  The soft CE has a floor (the target's entropy), so its values are not
       comparable to the one-hot ones;
     - ``L_s = mean over all cells of −[q log σ(s) + (1 − q) log(1 − σ(s))]`` —
-      † the two-class cross-entropy with soft targets q, because the seed's output
+      † the two-class cross-entropy with soft targets q, because the paper's output
       holds one score per (angle, depth) (M × A × D × 2) rather than
       EconomicGrasp's score-bin logits.
 * ``L_w = SmoothL1(w, 10·w_gt)`` on the cells with ``q > 0`` (GSNet: width in dm).
-* Weights (seed silent; GSNet's values for the terms it shares): α = 10 (GSNet's
+* Weights (the paper is silent; GSNet's values for the terms it shares): α = 10 (GSNet's
   graspness weight, the term L_gp replaces), β = 100 (GSNet view), γ = 1 (CE
   terms are O(1)), λ = 10 (GSNet width).
 

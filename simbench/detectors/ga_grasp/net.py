@@ -1,6 +1,6 @@
-"""GA-Grasp detector network (seed paper 000, §3) in pure PyTorch.
+"""GA-Grasp detector network (GA-Grasp §3; docs/references.md) in pure PyTorch.
 
-Pipeline (seed Fig. 2 / §3.1):
+Pipeline (GA-Grasp Fig. 2 / §3.1):
 
 1. **Modality-aware sparse tensor** (§3.2): the cloud (``num_points`` = 20 000
    sampled points) is voxelised at ``voxel_size`` = 5 mm with per-voxel mean
@@ -27,11 +27,11 @@ every channel count is ``max(8, round(w·c))``)::
     dec4   s1 : ConvT2(192→256) ⊕ Lin1×1(x0: 32→256) → ...  → 256  → prune head 3
 
 ``ResBlock(c)``: ``y = ReLU(x + BN(SubConv3(ReLU(BN(SubConv3(x))))))`` (the
-MinkUNet BasicBlock).  "4 levels" of the seed (Table 5: "4 layers") are the four
+MinkUNet BasicBlock).  "4 levels" of the paper (Table 5: "4 layers") are the four
 stride-2 encoder levels and the four up-sampling decoder levels.
 
-Pruning (seed §3.3 "pruning layers in the decoder remove background points while
-preserving target graspable points"; the seed does not say *how*, we follow
+Pruning (GA-Grasp §3.3 "pruning layers in the decoder remove background points while
+preserving target graspable points"; the paper does not say *how*, we follow
 MinkowskiEngine's generative/pruning U-Nets):
 
 * each pruning head is ``SparseLinear(C_l → 1)``, a per-voxel graspable logit
@@ -85,19 +85,19 @@ __all__ = [
 
 @dataclass
 class GAGraspConfig:
-    """Hyper-parameters of GA-Grasp (defaults: seed §3.2–§3.4 and GSNet/EconomicGrasp).
+    """Hyper-parameters of GA-Grasp (defaults: GA-Grasp §3.2–§3.4 and GSNet/EconomicGrasp).
 
     Attributes:
-        width_multiplier: scales every channel count (1.0 = the seed's network).
-        voxel_size: voxel edge in metres (seed §3.2: 0.005).
-        num_points: points sampled from the cloud before voxelisation (seed: 20 000;
+        width_multiplier: scales every channel count (1.0 = the paper's network).
+        voxel_size: voxel edge in metres (GA-Grasp §3.2: 0.005).
+        num_points: points sampled from the cloud before voxelisation (GA-Grasp: 20 000;
             used by the caller / data pipeline, not by the network).
         num_seeds: M seeds after FPS (GSNet/EconomicGrasp: 1024).
         num_views: V approach views (GraspNet/GSNet: 300).
         num_angles: A in-plane angles over [0, π) (GraspNet: 12).
         num_depths: D gripper depths (GraspNet: 4 → 0.01..0.04 m).
         in_channels: input feature channels (RGB ⊕ normal ⊕ xyz = 9).
-        encoder_channels / decoder_channels: seed §3.3.
+        encoder_channels / decoder_channels: GA-Grasp §3.3.
         stem_channels: channels of the stride-1 stem (MinkUNet INIT_DIM = 32).
         min_keep: pruning safeguard (see module docstring).
         max_width: largest decoded gripper width (Robotiq 2F-85: 0.085 m).
@@ -158,7 +158,7 @@ class _DecoderLevel(nn.Module):
         super().__init__()
         self.up = SparseConvTranspose3d(cin, cout, kernel_size=2, stride=2, bias=False)
         self.up_bn = SparseBatchNorm(cout)
-        self.skip = SparseLinear(cskip, cout)  # seed §3.3: 1×1 conv on the skip
+        self.skip = SparseLinear(cskip, cout)  # GA-Grasp §3.3: 1×1 conv on the skip
         self.fuse = _conv_bn_relu(2 * cout, cout)
         self.block = ResBlock(cout)
 
@@ -236,7 +236,7 @@ class GAGraspNet(nn.Module):
             (B, M)) -> dict`` computing per-seed targets (``view_idx`` (B, M) or
             ``view_landscape`` (B, M, V), ``grasp_score``, ``grasp_width``); if it
             returns a view index (or a landscape, whose argmax is taken) the head
-            uses that GT view (seed §3.4 / GSNet training).  Returned dict is kept
+            uses that GT view (GA-Grasp §3.4 / GSNet training).  Returned dict is kept
             in ``out["seed_targets"]``.
         voxel_xyz: optional (N, 3) xyz per voxel (e.g. ``feats[:, 6:9]``, the
             mean of its points); default the voxel centres ``(c + ½)·voxel_size``.
@@ -267,7 +267,7 @@ class GAGraspNet(nn.Module):
         self.decoder = nn.ModuleList(
             _DecoderLevel(dins[i], skips[i], d[i]) for i in range(4)
         )
-        # Pruning heads on dec2, dec3, dec4 (strides 4, 2, 1): seed §3.3 three-level supervision.
+        # Pruning heads on dec2, dec3, dec4 (strides 4, 2, 1): GA-Grasp §3.3 three-level supervision.
         self.prune_heads = nn.ModuleList(SparseLinear(d[i], 1) for i in (1, 2, 3))
         self.feat_dim = d[3]
         self.head = GraspHead(
@@ -363,7 +363,7 @@ class GAGraspNet(nn.Module):
             seed_index.append(ids[farthest_point_sampling(xyz_all[ids], cfg.num_seeds)])
         seed_idx = torch.stack(seed_index)  # (B, M)
         seed_xyz = xyz_all[seed_idx]
-        # Seed feature: (3 + C) = xyz ⊕ U-Net embedding (seed §3.3).
+        # Seed feature: (3 + C) = xyz ⊕ U-Net embedding (GA-Grasp §3.3).
         seed_feats = torch.cat([seed_xyz, h.feats[seed_idx]], dim=-1)
         seed_targets: dict[str, torch.Tensor] = {}
         gt_view = None

@@ -1,22 +1,22 @@
-"""Network input and training targets of GA-Grasp from one dataset view (issue 6).
+"""Network input and training targets of GA-Grasp from one dataset view.
 
 Pure functions of arrays (numpy in, torch out); no file access (see
 :mod:`simbench.detectors.ga_grasp.data` for that).
 
-Input (seed 000 §3.2)
----------------------
+Input (GA-Grasp §3.2; docs/references.md)
+-----------------------------------------
 * The **noisy** depth (``view["depth"]``, metres, 0 = invalid) is back-projected
   with ``K`` to camera-frame points ``p = z·K⁻¹[u, v, 1]ᵀ`` (OpenCV axes).
-* ``num_points`` points (seed §3.2: 20 000) are sampled uniformly without
+* ``num_points`` points (GA-Grasp §3.2: 20 000) are sampled uniformly without
   replacement (with replacement if the view has fewer valid pixels).
-* Point features ``f = RGB/255 ⊕ normal ⊕ xyz`` (9 channels, seed §3.2).  Normals
+* Point features ``f = RGB/255 ⊕ normal ⊕ xyz`` (9 channels, GA-Grasp §3.2).  Normals
   are estimated from the noisy depth (``sensing.pointcloud.normals_from_depth``'s stencil), as the
   detector will at run time; pixels without a normal get 0.
-* Voxelised at ``voxel_size`` = 5 mm (seed §3.2) with per-voxel mean features
+* Voxelised at ``voxel_size`` = 5 mm (GA-Grasp §3.2) with per-voxel mean features
   (:func:`simbench.nn.sparse_tensor.voxelize`).  ``voxel_xyz`` is the mean
   xyz of a voxel's points, kept separately from the features so that a modality
   ablation that zeroes the xyz features still has the geometry for FPS/targets.
-* Modality ablations (seed Table 3): a dropped group (``rgb`` = channels 0–2,
+* Modality ablations (GA-Grasp Table 3): a dropped group (``rgb`` = channels 0–2,
   ``normal`` 3–5, ``depth`` = the xyz channels 6–8) is **zeroed** (the network
   keeps 9 input channels, so checkpoints stay shape-compatible).  The sparse
   structure itself always comes from depth.
@@ -31,7 +31,7 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
   score > 0 lies within ``graspable_radius`` (default 1 cm, two voxels; our
   labels sit on a 15 mm grasp-point grid, docs/dataset.md, so a 1 cm ball around
   each of them covers the labelled surface without gaps) of the voxel's mean xyz.
-  This stands in for GSNet's point graspness threshold (seed §3.3 only says
+  This stands in for GSNet's point graspness threshold (GA-Grasp §3.3 only says
   "graspable points").
 * Per **seed** (computed at forward time, after FPS, by
   :class:`SeedTargeter`; GSNet ``process_grasp_labels``-style):
@@ -58,7 +58,7 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
       views (GSNet normalises view graspness per point to [0, 1]); 0 everywhere
       for a seed with no label near it;
     - ``view_idx`` (M,): ``argmax_v`` of the landscape (the GT view the head is
-      conditioned on in training, seed §3.4 / GSNet);
+      conditioned on in training, GA-Grasp §3.4 / GSNet);
     - ``grasp_score`` (M, A, D): at that view the highest label score in each
       (angle, depth) cell, 0 = no label; ``grasp_width`` (M, A, D) the mean width
       (m) of the labels attaining that score (0 where no label).
@@ -88,7 +88,7 @@ __all__ = [
     "parse_modalities",
 ]
 
-# Feature groups of f = RGB ⊕ normal ⊕ xyz (seed §3.2); "depth" names the xyz group.
+# Feature groups of f = RGB ⊕ normal ⊕ xyz (GA-Grasp §3.2); "depth" names the xyz group.
 MODALITIES: dict[str, slice] = {
     "rgb": slice(0, 3),
     "normal": slice(3, 6),

@@ -1,11 +1,11 @@
-"""Training loop of GA-Grasp on a simbench grasp dataset (issue 6): resumable, logged, CPU/GPU.
+"""Training loop of GA-Grasp on a simbench grasp dataset: resumable, logged, CPU/GPU.
 
 ``train(data_dir, out_dir, config, steps, batch_size, lr, seed, device)``:
 
 * optimiser Adam, learning rate ``lr`` (default 1e-3) with cosine decay
   ``lr_t = lr · ½(1 + cos(π (t − 1)/T))`` over the ``T = steps`` of the call
-  (lr 1e-3 + cosine decay is seed 000 §4 as issue 6 quotes it; not re-checked against
-  the paper here; no warm-up).  Resuming with a larger ``steps``
+  (Adam, initial lr 1e-3 and cosine decay are GA-Grasp §4.2's, docs/references.md; no
+  warm-up).  Resuming with a larger ``steps``
   re-stretches the remaining schedule to the new T (recorded in the log's lr);
 * deterministic: ``torch.manual_seed(seed)`` before the model is built; the
   views of step t are a function of ``(seed, t)`` only (epoch-wise permutations
@@ -152,7 +152,7 @@ measured by this run; nothing was evaluated that is not listed.
 | steps | {steps} (batch size {settings['batch_size']}) |
 | optimiser | Adam, lr {settings['lr']} with cosine decay over the last run's steps |
 | seed | {settings['seed']} |
-| modalities | {','.join(settings['modalities'])} (others zeroed; seed Table 3 ablation) |
+| modalities | {','.join(settings['modalities'])} (others zeroed; GA-Grasp Table 3 ablation) |
 | targets | view spreading {settings['view_spread_deg']}°, {'soft' if settings['soft_targets'] else 'one-hot'} angle/depth CE |
 | started from | {settings['init_weights'] or 'a fresh initialisation'} |
 | device | {settings['device']} ({platform.processor() or platform.machine()}) |
@@ -161,7 +161,7 @@ measured by this run; nothing was evaluated that is not listed.
 | last-step losses | {loss_line} |
 | AP (GraspNet protocol) | not evaluated |
 
-Loss: eq. (1) of seed 000 §3.5, weights {dataclasses.asdict(LossWeights())}
+Loss: eq. (1) of GA-Grasp §3.5, weights {dataclasses.asdict(LossWeights())}
 (simbench/detectors/ga_grasp/losses.py). Targets: simbench/detectors/ga_grasp/targets.py (module docstring).
 Per-step losses: `train_log.csv`.
 

@@ -1,6 +1,6 @@
 """From one object's top-plane grasp to scored, collision-checked GraspNet rows.
 
-The paper (seed 004) executes one grasp per object, its three-finger gripper closing on the
+The paper (Yin et al.) executes one grasp per object, its three-finger gripper closing on the
 long sides of the top rectangle. For the 2F-85 here each plane gives up to four candidates:
 
 - closing across the long sides (the paper's grasp, ``y = V_ac``) and, when the long side
@@ -17,7 +17,7 @@ for its box-topped parts; for curved objects (a lying cylinder's top plane is a 
 the opening must span the object itself, so ``width = max(W, extent) + 10 mm`` where
 ``extent`` is the object's spread along the closing axis within ±15 mm of the centre, the
 grasp is re-centred on that spread, and objects wider than 80 mm are skipped (2F-85 stroke
-85 mm, DESIGN §5; widths are clipped to 0.085). Score (ours; the paper has none):
+85 mm, docs/robot.md; widths are clipped to 0.085). Score (ours; the paper has none):
 ``support · cos(tilt) · fit · factors`` with support = plane inliers / cluster points, tilt = angle
 between approach and the table's downward normal, fit = ``1 − 0.15·clip((w − 0.06)/0.02)``.
 """

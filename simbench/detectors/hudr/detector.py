@@ -1,7 +1,7 @@
-"""HUDR (seed 004): segmentation → DBSCAN → consistency check → RANSAC top plane → grasp.
+"""HUDR (Yin et al.): segmentation → DBSCAN → consistency check → RANSAC top plane → grasp.
 
 Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", Appl. Sci.
-2022, 12, 7573. Per frame (RGB, depth, K only; never ``obs.privileged``):
+2022, 12, 7573. Per frame (RGB, depth, K and the camera pose only; never ``obs.privileged``):
 
 1. instance segmentation: :func:`simbench.detectors.hudr.segmentation.segment`, a classical stand-in
    for UOIS (no UOIS weights exist offline), which also fits the table plane;
@@ -15,18 +15,22 @@ Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", A
    (:mod:`simbench.detectors.hudr.candidates`);
 4. :func:`simbench.geometry.gripper.collision_free` against the observed cloud, the glass
    instances' stand-in columns (:mod:`simbench.detectors.hudr.glass`) and the table; grasp NMS
-   3 cm / 30° (DESIGN §8); the ``top_k`` best.
+   3 cm / 30° (GraspNet-1Billion); the ``top_k`` best.
 
 The paper's five-frame intersection pool needs several frames of a static scene; the
 harness gives one frame per attempt, so it is left out.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
 from simbench.api.registry import register
 from simbench.api.grasps import GraspSet
@@ -38,19 +42,35 @@ from simbench.detectors.hudr.planes import consistent_cluster, dbscan
 from simbench.geometry.pointcloud import voxel_downsample
 from simbench.detectors.hudr.segmentation import Segmentation, SegmenterConfig, segment
 
-__all__ = ["HUDRDetector"]
+__all__ = ["HUDRConfig", "HUDRDetector"]
 
 FloatArray = NDArray[np.float64]
 
 
+@dataclass(frozen=True)
+class HUDRConfig:
+    """Options of :class:`HUDRDetector` (``hudr[key=value;...]``)."""
+
+    eps: float = option(0.010, "DBSCAN neighbourhood radius of an instance's points (m)")
+    min_pts: int = option(10, "DBSCAN core-point neighbour count")
+    voxel: float = option(0.003, "voxel size of an instance's cloud before clustering (m)")
+    min_cluster: int = option(30, "fewest points of a cluster that is planned on")
+    top_k: int = option(50, "grasps returned, best first")
+    seed: int = option(0, "RANSAC seed until the first reset")
+    segmenter: SegmenterConfig = option(SegmenterConfig(), "the classical instance segmenter")
+    geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
+
+
 @register("hudr")
 class HUDRDetector(Detector):
-    """Seed 004's HUDR pipeline with a classical segmenter (no learning, no weights)."""
+    """Yin et al.'s HUDR pipeline with a classical segmenter (no learning, no weights)."""
 
-    def __init__(self, eps: float = 0.010, min_pts: int = 10, voxel: float = 0.003,
-                 min_cluster: int = 30, top_k: int = 50, seed: int = 0,
-                 segmenter: SegmenterConfig = SegmenterConfig(),
-                 geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
+    Config = HUDRConfig
+
+    def __init__(self, config: HUDRConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(HUDRConfig, config, options, "hudr")
+        eps, min_pts, voxel, min_cluster, top_k = cfg.eps, cfg.min_pts, cfg.voxel, cfg.min_cluster, cfg.top_k
+        seed, segmenter, geometry = cfg.seed, cfg.segmenter, cfg.geometry
         self.eps = eps
         self.min_pts = min_pts
         self.voxel = voxel
@@ -73,7 +93,8 @@ class HUDRDetector(Detector):
             return GraspSet.empty()
         self.last_segmentation = seg
         up, d = seg.table_normal, seg.table_offset
-        # Points above the table, without the depth-jump pixels (flying pixels, DESIGN §7).
+        # Points above the table, without the depth-jump pixels (flying pixels,
+        # docs/conventions.md).
         above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0) & ~seg.depth_edges
         K = np.asarray(obs.K, dtype=np.float64)
         columns, _ = glass_columns(seg, K, above)
@@ -113,7 +134,7 @@ class HUDRDetector(Detector):
         scene = scene[dense]
         if len(scene) == 0:
             return GraspSet.empty()
-        # The table is horizontal in the world (DESIGN §2): its height is the world z of the
+        # The table is horizontal in the world (docs/conventions.md): its height is the world z of the
         # foot of the perpendicular from the camera, −d·n in the camera frame.
         table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
         R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)

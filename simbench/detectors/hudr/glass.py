@@ -1,11 +1,11 @@
 """Stand-in obstacle points for glass instances, whose depth is mostly missing or wrong.
 
-On glass the sensor returns holes or the table behind it (DESIGN §7), so the observed cloud
-has almost nothing where a glass object stands and a collision check against it lets the
-fingers through the glass. For every glass instance of the segmentation (ours; seed 004 has
-opaque parts only) this module fills the instance's image mask with a *column*: along the
-ray of every ``step``-th mask pixel, points at heights ``dz, 2·dz, …, top`` above the table
-(the point at height ``h`` on the ray ``s·K⁻¹[u, v, 1]`` has ``s = (h − d)/(n·r)`` for the
+On glass the sensor returns holes or the table behind it (docs/conventions.md), so the
+observed cloud has almost nothing where a glass object stands and a collision check against
+it lets the fingers through the glass. For every glass instance of the segmentation (ours;
+Yin et al. have opaque parts only) this module fills the instance's image mask with a
+*column*: along the ray of every ``step``-th mask pixel, points at heights
+``dz, 2·dz, …, top`` above the table (the point at height ``h`` on the ray ``s·K⁻¹[u, v, 1]`` has ``s = (h − d)/(n·r)`` for the
 table plane ``n·p + d``), where ``top`` is the 95th percentile height of the instance's
 valid points above the table, or ``default_top`` (80 mm) without any. Rays through the
 silhouette reach the table beyond the object's foot, so the column over-covers: it is a

@@ -1,6 +1,6 @@
-"""Grasps from an object's extracted top plane: the corner construction of seed 004 (§2.3).
+"""Grasps from an object's extracted top plane: the corner construction of Yin et al. (§2.3).
 
-Seed 004 (Yin et al. 2022, Fig. 4) takes the four corners ``Pa, Pb, Pc, Pd`` of the top
+Yin et al. (2022, Fig. 4; docs/references.md) take the four corners ``Pa, Pb, Pc, Pd`` of the top
 plane, ``ab`` a long side and ``ac`` a short side, and sets
 
     V_ab = Pb − Pa,   V_ac = Pc − Pa,   V = V_ab × V_ac      (approach, "into the screen")
@@ -10,7 +10,7 @@ plane, ``ab`` a long side and ``ac`` a short side, and sets
 with the grasp at the plane's centre. Here the corners are those of the minimum-area
 rectangle (``cv2.minAreaRect``) of the plane's inliers projected into the plane (the paper
 reads them off the image and back-projects them; the result is the same rectangle). In the
-GraspNet frame (DESIGN §2): ``x = V/‖V‖`` (flipped by reordering the corners, a↔b, c↔d,
+GraspNet frame (docs/conventions.md): ``x = V/‖V‖`` (flipped by reordering the corners, a↔b, c↔d,
 until it points away from the camera), ``y = V_ac/‖V_ac‖`` (closing, across the long
 sides), ``z = x × y``.
 """

@@ -1,4 +1,4 @@
-"""DBSCAN clustering, the cluster consistency check and RANSAC plane extraction (seed 004).
+"""DBSCAN clustering, the cluster consistency check and RANSAC plane extraction (Yin et al.).
 
 HUDR (Yin et al., Appl. Sci. 2022, 12, 7573, §2.2–2.3) cleans each segmented instance's
 point cloud with DBSCAN (Ester et al. 1996; the paper's Algorithm 1) and extracts its top
@@ -27,9 +27,9 @@ __all__ = ["Plane", "dbscan", "consistent_cluster", "ransac_plane", "fit_plane_l
 
 FloatArray = NDArray[np.float64]
 
-RANSAC_N = 3          # points per hypothesis (seed 004, Algorithm 2)
-RANSAC_K = 1000       # iterations (seed 004, Algorithm 2)
-RANSAC_T = 0.003      # inlier distance threshold, 3 mm (seed 004, Algorithm 2)
+RANSAC_N = 3          # points per hypothesis (Yin et al., Algorithm 2)
+RANSAC_K = 1000       # iterations (Yin et al., Algorithm 2)
+RANSAC_T = 0.003      # inlier distance threshold, 3 mm (Yin et al., Algorithm 2)
 
 
 def dbscan(points: FloatArray, eps: float, min_pts: int) -> NDArray[np.intp]:
@@ -66,7 +66,7 @@ def consistent_cluster(labels: NDArray[np.intp], min_size: int,
                        dominance: float = 0.8) -> tuple[bool, list[NDArray[np.intp]]]:
     """The paper's consistency check on one instance, and the clusters it keeps.
 
-    Seed 004 (Fig. 2, ① vs ②) compares the number of instances from the segmenter with the
+    Yin et al. (Fig. 2, ① vs ②) compare the number of instances from the segmenter with the
     number of DBSCAN clusters. Per instance that means: DBSCAN should find exactly one
     cluster. Here an instance is *consistent* when its largest cluster holds ≥ ``dominance``
     of the clustered points; clusters smaller than ``min_size`` are dropped as noise either

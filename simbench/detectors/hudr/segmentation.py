@@ -1,6 +1,6 @@
 """Classical instance segmentation of table-top objects from one RGB-D frame (no learning).
 
-Seed 004 segments with UOIS (Xiang et al. 2020); no UOIS weights exist offline, so this
+Yin et al. segment with UOIS (Xiang et al. 2020); no UOIS weights exist offline, so this
 module stands in for it with a documented classical pipeline that sees only the
 observation (never the simulator's masks):
 
@@ -8,12 +8,12 @@ observation (never the simulator's masks):
    1500 valid depth points, refined by least squares on its inliers; the normal is turned
    toward the camera, so ``h(p) = n·p + d`` is the height above the table.
 2. **Depth objects.** Valid pixels higher than ``min_height`` (10 mm; the D435 RMS error
-   is ≈ z²·0.08 px/(f·b) ≈ 0.7 mm at 0.5 m, DESIGN §5) minus *edge* pixels: a depth jump
+   is ≈ z²·0.08 px/(f·b) ≈ 0.7 mm at 0.5 m, docs/robot.md) minus *edge* pixels: a depth jump
    of more than ``depth_jump`` (8 mm) to a 4-neighbour, or a Canny edge of the grey image
    (thresholds 40/120 on a 5×5 Gaussian blur), so touching objects at different heights
    or in different colours fall apart. 4-connected components of ≥ ``min_area`` pixels.
 3. **Glass objects.** On glass the sensor mostly returns holes or the table behind it
-   (DESIGN §7), so such pixels are not above the table. A pixel is *glass evidence* when
+   (docs/conventions.md), so such pixels are not above the table. A pixel is *glass evidence* when
    its depth is missing, or when it is not bright and unsaturated like the lit table top
    (grey value < ``table_grey`` = 235 on this table; shadows also pass this test) *and*
    ≥ ``hole_density`` (15 %) of its 15×15 neighbourhood has no depth (shadows have depth).
@@ -89,7 +89,7 @@ class Segmentation:
 
 
 def backproject(depth: NDArray[np.float32], K: FloatArray) -> FloatArray:
-    """Camera-frame points ``(H, W, 3)``: ``z·K⁻¹[u, v, 1]ᵀ`` (seed 004, eq. 1); 0 where z = 0."""
+    """Camera-frame points ``(H, W, 3)``: ``z·K⁻¹[u, v, 1]ᵀ`` (Yin et al., eq. 1); 0 where z = 0."""
     h, w = depth.shape
     z = np.asarray(depth, dtype=np.float64)
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))

@@ -68,16 +68,16 @@ def _unit_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
-def add_train_command(tsub: Any) -> None:
-    """Add ``locnet`` to the ``simbench train`` sub-parsers."""
-    p = tsub.add_parser("locnet", help="train LocNet + ViewAngleNet (seed 002) on a dataset's "
+def add_train_command(tsub: Any, name: str = "locnet") -> None:
+    """Add ``train locnet`` to the ``simbench train`` sub-parsers."""
+    p = tsub.add_parser(name, help="train LocNet + ViewAngleNet on a dataset's "
                         "train split (resumable)")
     p.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
     p.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
     p.add_argument("--steps", type=positive_int, default=600, help="total optimiser steps (default 600)")
     p.add_argument("--batch-size", type=positive_int, default=8, help="views per step (default 8)")
     p.add_argument("--lr", type=_unit_float, default=1e-3,
-                   help="initial learning rate, cosine decay (default 1e-3, seed 002)")
+                   help="initial learning rate, cosine decay (default 1e-3, Chu et al.'s initial lr)")
     p.add_argument("--pixels", type=positive_int, default=64,
                    help="labelled pixels per view for the view-angle loss (default 64)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

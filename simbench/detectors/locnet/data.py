@@ -5,7 +5,7 @@ a scene counts once its ``scene.json`` exists), turns each into
 :class:`~simbench.detectors.locnet.targets.ViewTargets` once and keeps it in memory (float16 input and
 heatmap, ≈ 0.1 MB a view), optionally also on disk under ``cache_dir`` so that a resumed run
 does not decode the views again. :func:`make_batch` stacks views, applies the seeded colour
-jitter (seed 002 §4.2: "colour jittering") and samples the pixels whose view-angle
+jitter (Chu et al. §4.2: "colour jittering") and samples the pixels whose view-angle
 multi-hot targets the step trains on.
 """
 

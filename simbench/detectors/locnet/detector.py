@@ -1,4 +1,4 @@
-"""LocNet + ViewAngleNet 6-DoF grasp detector (seed 002: Chu, Zhu & Lin), trained in simbench.
+"""LocNet + ViewAngleNet 6-DoF grasp detector (Chu, Zhu & Lin), trained in simbench.
 
 Sees ``obs.rgb``, ``obs.depth`` (noisy), ``obs.K`` and ``obs.world_T_cam`` only:
 
@@ -15,11 +15,14 @@ Weights: ``policies/locnet/model.pt`` (``simbench.api.weights.policy_path``) unl
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
 from simbench.api.registry import register
 from simbench.nn.threads import torch_threads
@@ -29,7 +32,7 @@ from simbench.detectors.locnet.search import SearchParams, feasible_grasp_search
 from simbench.detectors.locnet.targets import network_input
 from simbench.api.weights import policy_path
 
-__all__ = ["LocNetDetector", "load_locnet"]
+__all__ = ["LocNetDetector", "LocNetDetectorConfig", "load_locnet"]
 
 
 def load_locnet(path: str | Path) -> LocNet:
@@ -40,21 +43,33 @@ def load_locnet(path: str | Path) -> LocNet:
     return model.eval()
 
 
+@dataclass(frozen=True)
+class LocNetDetectorConfig:
+    """Options of :class:`LocNetDetector` (``locnet[key=value;...]``, search knobs dotted:
+    ``locnet[search.threshold=0.2]``)."""
+
+    weights: str | None = option(None, "model.pt to load (default policies/locnet/model.pt)")
+    threads: int | None = option(1, "torch threads inside detect (None or 0: unchanged)")
+    search: SearchParams = option(SearchParams(), "the feasible grasp search on the network outputs")
+
+
 @register("locnet")
 class LocNetDetector(Detector):
-    """LocNet + ViewAngleNet (seed 002): location heatmap, view-angle classes, feasible grasp search."""
+    """LocNet + ViewAngleNet (Chu et al.): location heatmap, view-angle classes, feasible grasp search."""
 
-    def __init__(self, weights: str | Path | None = None, num_threads: int | None = 1,
-                 **search: float | tuple[float, ...]) -> None:
-        self.weights = Path(weights) if weights is not None else policy_path("locnet")
+    Config = LocNetDetectorConfig
+
+    def __init__(self, config: LocNetDetectorConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(LocNetDetectorConfig, config, options, "locnet")
+        self.weights = Path(cfg.weights) if cfg.weights is not None else policy_path("locnet")
         self.model = load_locnet(self.weights)
-        self.params = SearchParams(**search)  # type: ignore[arg-type]
-        self.num_threads = num_threads
+        self.params = cfg.search
+        self.threads = cfg.threads
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
         x = network_input(np.asarray(obs.rgb), np.asarray(obs.depth), np.asarray(obs.K), cfg.scale)
-        with torch_threads(self.num_threads), torch.no_grad():
+        with torch_threads(self.threads), torch.no_grad():
             logits, feats = self.model(torch.from_numpy(x)[None])
         prob = torch.sigmoid(logits[0]).numpy()
 

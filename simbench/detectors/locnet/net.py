@@ -1,4 +1,4 @@
-"""LocNet + ViewAngleNet: one small encoder-decoder CNN with two per-pixel heads (seed 002 §2).
+"""LocNet + ViewAngleNet: one small encoder-decoder CNN with two per-pixel heads (Chu et al. §2).
 
 The paper builds both nets on a ResNet-50 FPN encoder-decoder (ImageNet-pretrained) over
 full RGB-D frames. Here, to train in minutes on one CPU core with nothing downloaded:

@@ -1,4 +1,4 @@
-"""Feasible grasp search of seed 002 (§2.3, §4.1): network outputs → filtered 6-DoF grasps.
+"""Feasible grasp search of Chu et al. (§2.3, §4.1): network outputs → filtered 6-DoF grasps.
 
 Given the location heatmap ``P(u, v)`` and the per-pixel view-angle probabilities
 ``Q_c(u, v)`` (c = v·A + a) on the low-res grid:
@@ -29,7 +29,7 @@ Given the location heatmap ``P(u, v)`` and the per-pixel view-angle probabilitie
    surviving samples the one nearest the observed surface (smallest ``|δ|``, then the
    smallest width) is kept (the paper's assumption that the gripper point lies near the
    partial-view cloud), scored ``P · Q_c / max_c' Q_c'`` (a location's best class scores P);
-6. grasp NMS 3 cm / 30° (GraspNet's GPNMS, DESIGN §8;
+6. grasp NMS 3 cm / 30° (GraspNet-1Billion's GPNMS;
    :func:`simbench.geometry.antipodal.grasp_nms`), best ``top_k``.
 """
 
@@ -58,7 +58,7 @@ ClassProbFn = Callable[[NDArray[np.intp], NDArray[np.intp]], NDArray[np.floating
 
 
 def _paper_widths() -> tuple[float, ...]:
-    """0.01 … 0.10 m by 0.01 (seed 002 §4.1), clipped to the 2F-85 stroke 0.085, deduplicated."""
+    """0.01 … 0.10 m by 0.01 (Chu et al. §4.1), clipped to the 2F-85 stroke 0.085, deduplicated."""
     return tuple(sorted({round(min(0.01 * k, DEFAULT_GEOMETRY.max_opening), 4) for k in range(1, 11)}))
 
 
@@ -71,13 +71,13 @@ class SearchParams:
     window: int = 3
     rotations_per_location: int = 4
     min_class_ratio: float = 0.2
-    widths: tuple[float, ...] = _paper_widths()                   # seed 002 §4.1
-    offsets: tuple[float, ...] = (-0.02, -0.01, 0.0, 0.01, 0.02)  # seed 002 §4.1
+    widths: tuple[float, ...] = _paper_widths()                   # Chu et al. §4.1
+    offsets: tuple[float, ...] = (-0.02, -0.01, 0.0, 0.01, 0.02)  # Chu et al. §4.1
     depth: float = 0.03
     min_points: int = 5
     voxel: float = 0.004
-    nms_dist: float = 0.03       # GraspNet GPNMS (DESIGN §8)
-    nms_angle_deg: float = 30.0  # GraspNet GPNMS (DESIGN §8)
+    nms_dist: float = 0.03       # GraspNet-1Billion GPNMS
+    nms_angle_deg: float = 30.0  # GraspNet-1Billion GPNMS
     top_k: int = 50
 
 

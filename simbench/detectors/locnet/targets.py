@@ -1,4 +1,4 @@
-"""LocNet / ViewAngleNet input and training targets from one dataset view (seed 002 §2, §4.1).
+"""LocNet / ViewAngleNet input and training targets from one dataset view (Chu et al. §2, §4.1).
 
 Pure numpy functions of a decoded view (``simbench.dataset.storage.read_view``) and its
 camera-frame label rows (``view_labels``); no file access, no MuJoCo.
@@ -72,8 +72,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-NUM_VIEWS = 100   # seed 002 §4.2: V = 100 views
-NUM_ANGLES = 4    # seed 002 §4.2: A = 4 in-plane angles
+NUM_VIEWS = 100   # Chu et al. §4.2: V = 100 views
+NUM_ANGLES = 4    # Chu et al. §4.2: A = 4 in-plane angles
 SCALE = 8         # 640×480 -> 80×60 (CPU budget; documented simplification)
 SIGMA_PX = 1.0    # heatmap Gaussian, low-res px (paper: disc r = 4.5 px, §4.1)
 VA_RADIUS = 1.0   # labels within this many low-res px give a pixel its classes

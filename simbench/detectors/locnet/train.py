@@ -15,7 +15,7 @@ Loss of one step (targets: :mod:`simbench.detectors.locnet.targets`):
   2.7 % vs 3.5 %), too slow for a minutes-long CPU run;
 * ``loss = L_loc + L_va``.
 
-Optimiser Adam, lr 1e-3 (seed 002 §4.2); the paper's ÷10 every 20 epochs does not fit a
+Optimiser Adam, lr 1e-3 (Chu et al. §4.2); the paper's ÷10 every 20 epochs does not fit a
 few-epoch CPU run, so the lr decays by a cosine over the run
 (:func:`simbench.detectors.ga_grasp.train.cosine_lr`). Batches are a function of ``(seed, step)``
 (:func:`simbench.detectors.ga_grasp.train.batch_indices`, jitter/pixel RNG seeded by ``(seed, step)``),

@@ -54,9 +54,9 @@ def cmd_train_monodepth(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_train_command(tsub: Any) -> None:
-    """Register ``monodepth`` on the ``simbench train`` sub-parsers."""
-    p = tsub.add_parser("monodepth", help="train the RGB -> depth network of the monodepth detector (resumable)")
+def add_train_command(tsub: Any, name: str = "monodepth") -> None:
+    """Add ``train monodepth`` to the ``simbench train`` sub-parsers."""
+    p = tsub.add_parser(name, help="train the RGB -> depth network of the monodepth detector (resumable)")
     p.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
     p.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
     p.add_argument("--steps", type=positive_int, default=1000, help="total optimiser steps (default 1000)")

@@ -18,10 +18,12 @@ fusion (VGG/GGV) and VoteGrasp voting are not implemented (docs/detectors/monode
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from simbench.detectors.antipodal import AntipodalDetector
+from simbench.api.config import option, resolve_config
+from simbench.detectors.antipodal import AntipodalConfig, AntipodalDetector
 from simbench.api.detector import Detector, Observation
 from simbench.api.registry import register
 from simbench.nn.threads import torch_threads
@@ -34,22 +36,35 @@ from simbench.detectors.monodepth.predict import (
 )
 from simbench.api.weights import policy_path
 
-__all__ = ["MonoDepthDetector"]
+__all__ = ["MonoDepthConfig", "MonoDepthDetector"]
+
+
+@dataclass(frozen=True)
+class MonoDepthConfig:
+    """Options of :class:`MonoDepthDetector` (``monodepth[key=value;...]``)."""
+
+    weights: str | None = option(None, "model.pt to load (default policies/monodepth/model.pt)")
+    tau: float = option(DEFAULT_TAU_M, "refinement threshold between the two depth estimates (m)")
+    table_z: float = option(0.0, "world height of the table plane, the depth prior (m)")
+    threads: int | None = option(None, "torch threads inside detect (None or 0: unchanged)")
+    seed: int = option(0, "the grasper's extra sampling seed")
+    grasper: AntipodalConfig = option(AntipodalConfig(), "the antipodal sampler run on the predicted depth")
 
 
 @register("monodepth")
 class MonoDepthDetector(Detector):
     """RGB only: learned monocular depth (seed 001's premise) -> antipodal grasps."""
 
-    def __init__(self, weights: str | Path | None = None, tau: float = DEFAULT_TAU_M,
-                 table_z: float = 0.0, threads: int | None = None, seed: int = 0,
-                 **antipodal: Any) -> None:
-        self.weights = Path(weights) if weights is not None else policy_path("monodepth")
+    Config = MonoDepthConfig
+
+    def __init__(self, config: MonoDepthConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(MonoDepthConfig, config, options, "monodepth")
+        self.weights = Path(cfg.weights) if cfg.weights is not None else policy_path("monodepth")
         self.model = load_depth_model(self.weights)
-        self.tau = tau
-        self.table_z = table_z
-        self.threads = threads
-        self.grasper = AntipodalDetector(seed=seed, **antipodal)
+        self.tau = cfg.tau
+        self.table_z = cfg.table_z
+        self.threads = cfg.threads
+        self.grasper = AntipodalDetector(replace(cfg.grasper, seed=cfg.seed))
 
     def reset(self, seed: int) -> None:
         """Re-seed the antipodal sampler."""

@@ -36,7 +36,7 @@ from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig, normalise
 __all__ = ["DEFAULT_TAU_M", "DepthPrediction", "load_depth_model", "predict_depth"]
 
 DEFAULT_TAU_M = 0.01  # seed 001's τ (eq. 3); its value is not given there — chosen here, see card
-MODEL_FORMAT = "simbench.detectors.monodepth/1"
+MODEL_FORMAT = "simbench.monodepth/1"
 
 
 @dataclass(frozen=True)

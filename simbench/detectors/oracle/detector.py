@@ -32,6 +32,7 @@ Deterministic: surface samples use a fixed seed per object slot.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,7 @@ from simbench.geometry.antipodal import (
     grasp_rotations,
     to_camera_graspset,
 )
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Mesh, Observation
 from simbench.api.registry import register
 from simbench.api.grasps import GraspSet
@@ -171,17 +173,35 @@ def line_grid_hits(m: WorldMesh, R: FloatArray, origin: FloatArray, x0: FloatArr
     return ys.reshape(G, nL * nO, max_hits), ns.reshape(G, nL * nO, max_hits)
 
 
+@dataclass(frozen=True)
+class OracleConfig:
+    """Options of :class:`OracleDetector` (``oracle[key=value;...]``)."""
+
+    mu: float = option(0.5, "friction coefficient of the antipodal test")
+    fallback_mu: float = option(0.9, "looser friction tried for an object with no grasp at mu")
+    n_angles: int = option(12, "closing angles per approach direction")
+    tilts_deg: tuple[float, ...] = option((15.0, 30.0), "tilts of the non-vertical approaches (deg)")
+    n_azimuths: int = option(4, "azimuths per tilt")
+    level_step: float = option(0.0075, "spacing of the grasp heights tried on a mesh (m)")
+    line_offsets: tuple[float, ...] = option((-0.008, 0.0, 0.008), "closing-line offsets across the pads (m)")
+    sample_spacing: float = option(0.0035, "surface sample spacing on the true meshes (m)")
+    max_per_object: int = option(50, "most grasps returned per object")
+    geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
+
+
 @register("oracle")
 class OracleDetector(Detector):
     """Privileged oracle: analytic antipodal grasps on the true meshes, collision-checked."""
 
     needs_privileged = True
 
-    def __init__(self, mu: float = 0.5, fallback_mu: float = 0.9, n_angles: int = 12,
-                 tilts_deg: tuple[float, ...] = (15.0, 30.0), n_azimuths: int = 4,
-                 level_step: float = 0.0075, line_offsets: tuple[float, ...] = (-0.008, 0.0, 0.008),
-                 sample_spacing: float = 0.0035, max_per_object: int = 50,
-                 geometry: GripperGeometry = DEFAULT_GEOMETRY) -> None:
+    Config = OracleConfig
+
+    def __init__(self, config: OracleConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(OracleConfig, config, options, "oracle")
+        mu, fallback_mu, n_angles, tilts_deg = cfg.mu, cfg.fallback_mu, cfg.n_angles, cfg.tilts_deg
+        n_azimuths, level_step, line_offsets = cfg.n_azimuths, cfg.level_step, cfg.line_offsets
+        sample_spacing, max_per_object, geometry = cfg.sample_spacing, cfg.max_per_object, cfg.geometry
         self.mu = mu
         self.fallback_mu = fallback_mu
         self.rotations = grasp_rotations(approach_directions(tilts_deg, n_azimuths), n_angles)

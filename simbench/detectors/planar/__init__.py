@@ -1,4 +1,13 @@
-"""Planar (image-space) grasp CNNs: GG-CNN and GR-ConvNet (seed 003 and the papers it cites).
+"""Planar: image-space grasp CNNs (GG-CNN, GR-ConvNet), Q/angle/width maps → top-down grasps.
+
+Source: GG-CNN (Morrison et al., RSS 2018) and GR-ConvNet (Kumra et al., IROS 2020), as used
+on GraspNet data in the AAU handover thesis (docs/references.md keys ``GG-CNN``,
+``GR-ConvNet``, ``AAU handover thesis``).
+Inputs: ``ggcnn`` noisy depth and K; ``grconvnet`` RGB, noisy depth and K; not privileged.
+Simplified: trained for minutes on a CPU on simbench's dataset (planar grasps from 6-DoF
+labels within 30° of the optical axis); the centre 480² square resized; GR-ConvNet at C = 16.
+Weights and card: policies/ggcnn/model.pt, policies/grconvnet/model.pt and the
+model_card.md beside each; docs/detectors/ggcnn.md, docs/detectors/grconvnet.md.
 
 Modules, one job each:
 

@@ -25,17 +25,17 @@ SIMPLIFIED = {
         "trained on simbench's offline dataset (docs/dataset.md), not Cornell/Jacquard: "
         "rectangles come from 6-DoF labels within 30° of the optical axis "
         "(simbench/detectors/planar/rectangles.py), views within 40° of vertical",
-        "input: the largest centred square (480²) resized to 300² (seed 003 §4.2.3), not a "
+        "input: the largest centred square (480²) resized to 300² (AAU handover thesis §4.2.3), not a "
         "300 × 300 pixel crop",
         "augmentation: flips only (the paper: random rotations and zooms)",
-        "a few minutes of single-thread CPU training, batch 4 (seed 003: batch 8–64, 50 epochs, GPU)",
+        "a few minutes of single-thread CPU training, batch 4 (AAU handover thesis: batch 8–64, 50 epochs, GPU)",
     ],
     "grconvnet": [
         "width reduced for CPU: C channels instead of the paper's 32 (see config)",
         "trained on simbench's offline dataset (docs/dataset.md), not Cornell/Jacquard: "
         "rectangles come from 6-DoF labels within 30° of the optical axis "
         "(simbench/detectors/planar/rectangles.py), views within 40° of vertical",
-        "input RGB-D: the largest centred square (480²) resized to 224² (seed 003 §4.2.3)",
+        "input RGB-D: the largest centred square (480²) resized to 224² (AAU handover thesis §4.2.3)",
         "augmentation: flips only; no dropout; loss smooth L1 as the paper",
         "a few minutes of single-thread CPU training, batch 4 (the paper: GPU, many epochs)",
     ],
@@ -64,7 +64,8 @@ def model_card(cfg: NetConfig, settings: dict[str, Any], steps: int, wall_total:
     simp = "\n".join(f"- {s}" for s in SIMPLIFIED[name])
     return f"""# {name} model card (simbench)
 
-Source: {PAPERS[name]}; as used on GraspNet data in seed 003 (§4).
+Source: {PAPERS[name]}; as used on GraspNet data in the AAU handover thesis (§4;
+docs/references.md).
 Trained by `simbench train {name}` (simbench/detectors/planar/train.py). Every number below is
 measured by this run.
 

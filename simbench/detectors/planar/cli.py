@@ -14,8 +14,8 @@ __all__ = ["add_train_command", "cmd_train_planar"]
 # GR-ConvNet width-reduced for a few CPU minutes: C = 16 (the paper's C = 32; 479 156
 # parameters instead of ≈ 1.9 M, a quarter of the compute per pixel).
 DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 16}
-# Seed 003 §4.1.3's default batch is 8 (16 best on GraspNet); 4 here doubles the number of
-# updates in a CPU budget of a few minutes.
+# The AAU handover thesis (§4.1.3) uses batch 8 by default (16 best on GraspNet); 4 here
+# doubles the number of updates in a CPU budget of a few minutes.
 DEFAULT_BATCH = {"ggcnn": 4, "grconvnet": 4}
 
 
@@ -57,11 +57,13 @@ def cmd_train_planar(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_train_command(tsub: Any) -> None:
-    """Add ``ggcnn`` and ``grconvnet`` to the ``simbench train`` sub-parsers."""
-    helps = {"ggcnn": "train GG-CNN (depth, 300², seed 003) on a dataset's train split (resumable)",
-             "grconvnet": "train GR-ConvNet (RGB-D, 224², seed 003) on a dataset's train split (resumable)"}
+def add_train_command(tsub: Any, name: str) -> None:
+    """Add ``train ggcnn`` or ``train grconvnet`` (``name``) to the ``simbench train`` sub-parsers."""
+    helps = {"ggcnn": "train GG-CNN (depth, 300²) on a dataset's train split (resumable)",
+             "grconvnet": "train GR-ConvNet (RGB-D, 224²) on a dataset's train split (resumable)"}
     for model, text in helps.items():
+        if model != name:
+            continue
         p = tsub.add_parser(model, help=text)
         p.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
         p.add_argument("--out", required=True, help=f"output folder, e.g. policies/{model}/ (rerun to resume)")

@@ -1,8 +1,8 @@
 """Network inputs from a wrist frame: centre square crop + resize, depth inpainting, normalisation.
 
 **Crop.** The largest centred square of the image (480 × 480 of a 640 × 480 frame) resized to
-the network's size — 300 (GG-CNN) or 224 (GR-ConvNet). This is seed 003 §4.2.3's choice for
-GraspNet images ("to maximize the preserved data, a 720x720 pixels square is cropped … then
+the network's size — 300 (GG-CNN) or 224 (GR-ConvNet). This is the AAU handover thesis's
+choice (§4.2.3) for GraspNet images ("to maximize the preserved data, a 720x720 pixels square is cropped … then
 resized to 300x300 or 224x224"); the original GG-CNN cropped 300 × 300 pixels without
 resizing, which at 640 × 480 would cut away most of a cluttered table. A crop pixel
 ``(u', v')`` is the image point ``(x0 + u'/s, y0 + v'/s)`` with ``s = size / side``

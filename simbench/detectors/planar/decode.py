@@ -1,6 +1,6 @@
 """Network maps → image-space peaks → 6-DoF top-down grasps in the camera frame.
 
-**Peaks** (GG-CNN inference, seed 003 §4.1.4): Q is smoothed with a Gaussian (σ = 2 px;
+**Peaks** (GG-CNN inference, AAU handover thesis §4.1.4): Q is smoothed with a Gaussian (σ = 2 px;
 GG-CNN's post-processing uses σ = 2 for Q and angle and σ = 1 for width, as here); local
 maxima of the smoothed Q within a ``(2r+1)²`` window (non-maximum suppression, r = ``min_distance``)
 above ``threshold`` are the grasps, best first, at most ``max_grasps``.
@@ -31,7 +31,7 @@ __all__ = ["MAX_WIDTH", "GRASP_DEPTH", "smooth_maps", "find_peaks", "planar_to_g
            "decode_maps"]
 
 FloatArray = NDArray[np.float64]
-MAX_WIDTH = 0.085     # 2F-85 stroke (DESIGN §5)
+MAX_WIDTH = 0.085     # 2F-85 stroke (docs/robot.md)
 GRASP_DEPTH = 0.02    # graspnetAPI default depth column (fingertips 2 cm beyond t)
 
 

@@ -12,12 +12,14 @@ default of 2 for GR-ConvNet — 0.4 s vs 4.2 s a frame, measured here); ``None``
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
 from simbench.nn.threads import torch_threads
 from simbench.api.grasps import GraspSet
@@ -26,7 +28,7 @@ from simbench.detectors.planar.decode import decode_maps
 from simbench.detectors.planar.nets import NetConfig, build_net
 from simbench.api.weights import policy_path
 
-__all__ = ["PlanarDetector", "load_net"]
+__all__ = ["PlanarConfig", "PlanarDetector", "load_net"]
 
 
 def load_net(path: Path | str) -> tuple[torch.nn.Module, NetConfig]:
@@ -39,13 +41,28 @@ def load_net(path: Path | str) -> tuple[torch.nn.Module, NetConfig]:
     return net, cfg
 
 
+@dataclass(frozen=True)
+class PlanarConfig:
+    """Options of the planar detectors (``ggcnn[key=value;...]``, ``grconvnet[...]``)."""
+
+    weights: str | None = option(None, "model.pt to load (default policies/<name>/model.pt)")
+    threshold: float = option(0.1, "lowest quality-map peak taken as a grasp")
+    min_distance: int = option(5, "fewest crop pixels between two peaks")
+    max_grasps: int = option(50, "most grasps returned, best first")
+    threads: int | None = option(1, "torch threads inside detect (None or 0: unchanged)")
+
+
 class PlanarDetector(Detector):
     """Shared GG-CNN / GR-ConvNet detector; subclasses set ``arch`` (the policy folder name)."""
 
     arch: ClassVar[str] = ""
 
-    def __init__(self, weights: str | Path | None = None, threshold: float = 0.1,
-                 min_distance: int = 5, max_grasps: int = 50, threads: int | None = 1) -> None:
+    Config: ClassVar[type] = PlanarConfig
+
+    def __init__(self, config: PlanarConfig | None = None, **options: Any) -> None:
+        self.config = cfg = resolve_config(PlanarConfig, config, options, self.arch)
+        weights, threshold, min_distance = cfg.weights, cfg.threshold, cfg.min_distance
+        max_grasps, threads = cfg.max_grasps, cfg.threads
         path = Path(weights) if weights is not None else policy_path(self.arch)
         self.weights = path  # hashed into a run's configuration (policies.weights_digest)
         self.net, self.cfg = load_net(path)

@@ -1,4 +1,4 @@
-"""GG-CNN (Morrison et al., RSS 2018; seed 003): depth-only planar grasp CNN, shipped weights.
+"""GG-CNN (Morrison et al., RSS 2018): depth-only planar grasp CNN, shipped weights.
 
 A 300 × 300 crop of the noisy depth → per-pixel quality, angle and width maps → Q peaks →
 top-down grasps along the camera's optical axis (simbench/detectors/planar/, docs/detectors/ggcnn.md).
@@ -14,6 +14,6 @@ __all__ = ["GGCNNDetector"]
 
 @register("ggcnn")
 class GGCNNDetector(PlanarDetector):
-    """GG-CNN (seed 003): depth → Q/angle/width maps → top-down grasps (trained weights)."""
+    """GG-CNN: depth → Q/angle/width maps → top-down grasps (trained weights)."""
 
     arch = "ggcnn"

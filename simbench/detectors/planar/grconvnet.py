@@ -1,4 +1,4 @@
-"""GR-ConvNet (Kumra et al., IROS 2020; seed 003): RGB-D planar grasp CNN, shipped weights.
+"""GR-ConvNet (Kumra et al., IROS 2020): RGB-D planar grasp CNN, shipped weights.
 
 A 224 × 224 RGB-D crop → generative residual conv net → quality, angle and width maps → Q
 peaks → top-down grasps along the camera's optical axis (simbench/detectors/planar/,
@@ -15,6 +15,6 @@ __all__ = ["GRConvNetDetector"]
 
 @register("grconvnet")
 class GRConvNetDetector(PlanarDetector):
-    """GR-ConvNet (seed 003): RGB-D → Q/angle/width maps → top-down grasps (trained weights)."""
+    """GR-ConvNet: RGB-D → Q/angle/width maps → top-down grasps (trained weights)."""
 
     arch = "grconvnet"

@@ -25,7 +25,7 @@ from torch import nn
 
 __all__ = ["NetConfig", "GGCNN", "GRConvNet", "build_net", "INPUT_SIZE"]
 
-INPUT_SIZE = {"ggcnn": 300, "grconvnet": 224}   # seed 003 §4.2: 300 × 300 and 224 × 224
+INPUT_SIZE = {"ggcnn": 300, "grconvnet": 224}   # AAU handover thesis §4.2: 300 × 300 and 224 × 224
 N_OUT = 4
 
 

@@ -14,12 +14,13 @@ the label point ``t``; the image angle of the closing axis ``c = R[:, 1]`` is
 ``[−π/2, π/2)`` (a parallel gripper is symmetric under θ → θ + π); the width in pixels is
 ``w_px = w · fx / z`` (the pinhole scale at the grasp's depth).
 
-**Maps** (GG-CNN, Morrison et al. RSS 2018, §IV-B, as seed 003 §4.1.2 describes): each grasp
-is drawn as the *centre third* of its rectangle — ``w_px/3`` along θ by the jaw size across
-(here the 2F-85 pad, 22 mm, DESIGN §5, in pixels) — into Q (= 1 inside, 0 elsewhere, as the
-paper), the angle maps ``cos 2θ, sin 2θ`` and the width map ``w_px / 150`` (GG-CNN caps widths
-at 150 px, seed 003 §4.1.1). Grasps are drawn in ascending score (``1.1 − μ``) so where
-rectangles overlap the best-scoring grasp's angle and width win (GG-CNN draws in file order).
+**Maps** (GG-CNN, Morrison et al. RSS 2018, §IV-B, as the AAU handover thesis §4.1.2
+describes): each grasp is drawn as the *centre third* of its rectangle — ``w_px/3`` along θ
+by the jaw size across (here the 2F-85 pad, 22 mm, docs/robot.md, in pixels) — into Q (= 1
+inside, 0 elsewhere, as the paper), the angle maps ``cos 2θ, sin 2θ`` and the width map
+``w_px / 150`` (GG-CNN caps widths at 150 px, AAU handover thesis §4.1.1). Grasps are drawn
+in ascending score (``1.1 − μ``) so where rectangles overlap the best-scoring grasp's angle
+and width win (GG-CNN draws in file order).
 """
 from __future__ import annotations
 
@@ -47,8 +48,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 MAX_TILT_DEG = 30.0      # approach within 30° of the optical axis (see module doc)
-JAW_M = 0.022            # 2F-85 pad width (DESIGN §5): the rectangle's short side
-WIDTH_SCALE_PX = 150.0   # GG-CNN width-map normalisation: width_px / 150 (seed 003 §4.1.1)
+JAW_M = 0.022            # 2F-85 pad width (docs/robot.md): the rectangle's short side
+WIDTH_SCALE_PX = 150.0   # GG-CNN width-map normalisation: width_px / 150 (AAU handover thesis §4.1.1)
 
 
 def wrap_angle(theta: NDArray[np.floating]) -> FloatArray:

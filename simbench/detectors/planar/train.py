@@ -5,8 +5,8 @@
 * loss on the four maps (Q, cos 2θ, sin 2θ, width): GG-CNN's sum of per-map MSE
   (Morrison et al. 2018, §IV-C: "mean squared error"), GR-ConvNet's sum of per-map smooth L1
   (Kumra et al. 2020, §IV-D, "Smooth L1 loss ... also known as Huber loss");
-* Adam, constant learning rate (default 1e-3; both papers train with Adam; seed 003 §4.1.3
-  found Adam better than SGD for GG-CNN on GraspNet);
+* Adam, constant learning rate (default 1e-3; both papers train with Adam; the AAU handover
+  thesis §4.1.3 found Adam better than SGD for GG-CNN on GraspNet);
 * deterministic: ``torch.manual_seed(seed)`` before the model is built; the views of step t
   are consecutive slices of per-epoch permutations ``default_rng(seed + epoch)`` and each
   sample's flip and training window (``window``: a random ``window²`` square of the input,

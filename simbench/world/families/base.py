@@ -13,7 +13,7 @@ import trimesh
 Params = dict[str, float]
 
 # Widest an object may be across its narrowest horizontal direction: 70 mm leaves 15 mm
-# of the 2F-85's 85 mm stroke for approach error (DESIGN.md §5).
+# of the 2F-85's 85 mm stroke for approach error (docs/robot.md).
 SIDE_GRASP_MAX_WIDTH = 0.070
 
 

@@ -28,7 +28,7 @@ from simbench.world.families.profiles import offset_inward, radius_at
 # 40-point profile stays under ~3k triangles.
 SECTIONS = 36
 # Largest allowed non-convexity of one height band, metres: 1 mm is about the D435's
-# depth RMS at 0.6 m (z^2 * 0.08 px / (f * b) with f ~ 615 px, b = 50 mm; DESIGN.md §5).
+# depth RMS at 0.6 m (z^2 * 0.08 px / (f * b) with f ~ 615 px, b = 50 mm; docs/robot.md).
 BAND_TOL = 1.0e-3
 # Largest allowed intrusion of a sector's inner chord into the cavity, metres.
 CHORD_TOL = 0.6e-3
