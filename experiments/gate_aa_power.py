@@ -30,7 +30,7 @@ import numpy as np
 
 from simbench.evaluation.gate import TESTS_PER_TRACK, track_tests
 from simbench.evaluation.metrics import TRACK_ORDER, wilson_interval
-from simbench.api.records import read_episodes
+from simbench.evaluation.tables import read_episodes
 
 KEYS = ("successes", "attempts", "cleared", "placed", "n_objects")
 

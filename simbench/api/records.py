@@ -1,10 +1,11 @@
 """Result records: one :class:`AttemptRecord` per grasp attempt, one :class:`EpisodeRecord`
-per clear-the-table episode, and their DataFrame / parquet form.
+per clear-the-table episode, their outcomes and end reasons, and their table schema.
 
-Column order and dtypes are fixed by :data:`ATTEMPT_SCHEMA` and :data:`EPISODE_SCHEMA`;
-:func:`attempts_frame`, :func:`episodes_frame` and the ``read_*`` functions always return
-that order and those dtypes (extra columns of a newer writer are kept at the end). Timing
+Column order and dtypes are fixed by :data:`ATTEMPT_SCHEMA` and :data:`EPISODE_SCHEMA`
+(:mod:`simbench.evaluation.tables` builds and reads the pandas / parquet form). Timing
 columns end in ``_s``; every other column is a pure function of the configuration and seeds.
+Outcomes and end reasons are :class:`Outcome` / :class:`EndReason` (``StrEnum``: each member
+is its string, so the tables hold plain strings).
 
 Which rows count as attempts (the denominator of the success rate): every outcome except
 ``no_grasp`` (the robot did not move, the episode ends) and ``sim_error`` (the simulator,
@@ -15,14 +16,13 @@ follow the same rule.
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, fields
-from typing import Any, Union
+from dataclasses import dataclass, fields
+from enum import StrEnum
 
-import pandas as pd
 
 __all__ = [
+    "EndReason",
+    "Outcome",
     "OUTCOMES",
     "HARNESS_OUTCOMES",
     "END_REASONS",
@@ -36,19 +36,36 @@ __all__ = [
     "ATTEMPT_REQUIRED",
     "EPISODE_REQUIRED",
     "is_counted",
-    "attempts_frame",
-    "episodes_frame",
-    "write_parquet",
-    "read_attempts",
-    "read_episodes",
 ]
 
-PathLike = Union[str, "os.PathLike[str]"]
 
-OUTCOMES: tuple[str, ...] = (
-    "success", "missed", "slipped", "dropped", "unreachable", "collision", "ik_failure",
-    "no_grasp", "detector_error", "sim_error",
-)
+class Outcome(StrEnum):
+    """How one attempt ended (:data:`OUTCOMES` documents each)."""
+
+    SUCCESS = "success"
+    MISSED = "missed"
+    SLIPPED = "slipped"
+    DROPPED = "dropped"
+    UNREACHABLE = "unreachable"
+    COLLISION = "collision"
+    IK_FAILURE = "ik_failure"
+    NO_GRASP = "no_grasp"
+    DETECTOR_ERROR = "detector_error"
+    SIM_ERROR = "sim_error"
+
+
+class EndReason(StrEnum):
+    """Why one episode ended (:data:`END_REASONS` documents each)."""
+
+    CLEARED = "cleared"
+    EMPTIED = "emptied"
+    MAX_ATTEMPTS = "max_attempts"
+    NO_GRASP = "no_grasp"
+    CONSECUTIVE_FAILURES = "consecutive_failures"
+    SIM_ERROR = "sim_error"
+
+
+OUTCOMES: tuple[str, ...] = tuple(o.value for o in Outcome)
 """Attempt outcomes: success = the grasped object ended in the bin; missed = gripper closed
 on nothing; slipped = lost during the lift; dropped = lost in transit to the bin; unreachable
 = no valid grasp had an IK solution; collision = the arm or hand was measured to be blocked
@@ -60,9 +77,7 @@ raised or returned invalid grasps; sim_error = the simulation failed (unstable p
 HARNESS_OUTCOMES: frozenset[str] = frozenset({"ik_failure", "sim_error"})
 """Outcomes that are failures of the harness (controller, physics), not of the detector."""
 
-END_REASONS: tuple[str, ...] = (
-    "cleared", "emptied", "max_attempts", "no_grasp", "consecutive_failures", "sim_error",
-)
+END_REASONS: tuple[str, ...] = tuple(r.value for r in EndReason)
 """Why an episode ended: cleared = every object was placed in the bin by a grasp; emptied = no
 object is left in play but some were lost or pushed into the bin without a grasp; the others
 end with objects still on the table."""
@@ -181,51 +196,3 @@ EPISODE_REQUIRED: tuple[str, ...] = (
 )
 
 
-def _conform(df: pd.DataFrame, schema: Mapping[str, str], required: Iterable[str],
-             what: str) -> pd.DataFrame:
-    """Known columns first in schema order with schema dtypes, extra columns after."""
-    missing = [c for c in required if c not in df.columns]
-    if missing:
-        raise ValueError(f"{what} table lacks columns: {', '.join(missing)}")
-    known = [c for c in schema if c in df.columns]
-    extra = [c for c in df.columns if c not in schema]
-    out = df.loc[:, known + extra].copy()
-    for c in known:  # strings stay plain Python str in an object column on any pandas
-        dtype = schema[c]
-        out[c] = out[c].astype(str).astype(object) if dtype == "object" else out[c].astype(dtype)
-    return out.reset_index(drop=True)
-
-
-def _frame(records: Iterable[Any], schema: Mapping[str, str], required: Iterable[str],
-           what: str) -> pd.DataFrame:
-    rows = [asdict(r) for r in records]
-    df = pd.DataFrame(rows, columns=list(schema)) if rows else pd.DataFrame(
-        {c: pd.Series(dtype=t) for c, t in schema.items()})
-    return _conform(df, schema, required, what)
-
-
-def attempts_frame(records: Iterable[AttemptRecord]) -> pd.DataFrame:
-    """DataFrame of attempt records, columns/dtypes as :data:`ATTEMPT_SCHEMA` (empty ok)."""
-    return _frame(records, ATTEMPT_SCHEMA, ATTEMPT_REQUIRED, "attempts")
-
-
-def episodes_frame(records: Iterable[EpisodeRecord]) -> pd.DataFrame:
-    """DataFrame of episode records, columns/dtypes as :data:`EPISODE_SCHEMA` (empty ok)."""
-    return _frame(records, EPISODE_SCHEMA, EPISODE_REQUIRED, "episodes")
-
-
-def write_parquet(df: pd.DataFrame, path: PathLike) -> None:
-    """Write a records DataFrame to parquet (pyarrow, no index)."""
-    df.to_parquet(path, engine="pyarrow", index=False)
-
-
-def read_attempts(path: PathLike) -> pd.DataFrame:
-    """Read ``attempts.parquet``; checks the required columns and restores order/dtypes."""
-    return _conform(pd.read_parquet(path, engine="pyarrow"), ATTEMPT_SCHEMA, ATTEMPT_REQUIRED,
-                    "attempts")
-
-
-def read_episodes(path: PathLike) -> pd.DataFrame:
-    """Read ``episodes.parquet``; checks the required columns and restores order/dtypes."""
-    return _conform(pd.read_parquet(path, engine="pyarrow"), EPISODE_SCHEMA, EPISODE_REQUIRED,
-                    "episodes")

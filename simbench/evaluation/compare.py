@@ -31,7 +31,7 @@ from scipy.stats import binomtest
 
 from simbench.evaluation.gate import suite_digest
 from simbench.evaluation.metrics import TRACK_ORDER
-from simbench.api.records import read_episodes
+from simbench.evaluation.tables import read_episodes
 
 __all__ = ["CompareError", "Diff", "PairedRuns", "TrackComparison", "Comparison", "pair_runs",
            "paired_bootstrap", "mcnemar_exact", "compare_runs", "render_comparison", "worse_reasons"]

@@ -46,7 +46,7 @@ from typing import Any
 from scipy.stats import binom
 
 from simbench.evaluation.metrics import GateResult, counted_attempts, drop_gate
-from simbench.api.records import read_attempts, read_episodes
+from simbench.evaluation.tables import read_attempts, read_episodes
 
 __all__ = [
     "CheckResult",

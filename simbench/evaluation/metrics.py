@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 TRACK_ORDER: tuple[str, ...] = ("transparent", "general")
-"""Tracks in the seed's order; other tracks follow alphabetically."""
+"""Tracks in GA-Grasp Table 4's order; other tracks follow alphabetically."""
 TOTAL = "Total"
 TABLE_COLUMNS: tuple[str, ...] = (
     "track", "scene", "episodes", "objects", "attempts", "successes", "success_rate",
@@ -167,7 +167,7 @@ def scene_table(attempts: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
 
     Columns :data:`TABLE_COLUMNS`; ``scene`` is a string label (the scene index as stored, or
     ``"Total"``). ``objects`` is the scene's object count (its largest ``n_objects`` over
-    trials); in the Total row it is the sum over scenes, as in the seed's Table 4. Rates are
+    trials); in the Total row it is the sum over scenes, as in GA-Grasp's Table 4. Rates are
     fractions in [0, 1]. Scenes come from ``episodes``; attempts are matched on
     (track, scene).
     """

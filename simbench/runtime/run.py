@@ -36,7 +36,7 @@ import pandas as pd
 from simbench.world.suite import Suite, parse_suite
 from simbench.api.weights import weights_digest
 from simbench.runtime.progress import PlainProgress, Progress
-from simbench.api.records import attempts_frame, episodes_frame, write_parquet
+from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.evaluation.report import PRIVILEGED_LABEL, render_report
 from simbench.runtime.store import (
     EpisodeKey,

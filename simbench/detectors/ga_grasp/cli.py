@@ -114,6 +114,6 @@ def add_train_command(tsub: Any, name: str = "ga_grasp") -> None:
     g.add_argument("--track-repeat", default=None, metavar="TRACK=N,...",
                    help="list a track's views N times per epoch (oversampling, e.g. transparent=2; default all once)")
     g.add_argument("--grouping", default="cylinder", choices=["cylinder", "none"],
-                   help="grasp head seed grouping: GSNet's cylinder crop (default) or none (the 5250-step weights)")
+                   help="grasp head seed grouping: GSNet's cylinder crop (default) or none (for checkpoints trained without grouping)")
     g.add_argument("--quiet", action="store_true", help="no per-step lines")
     g.set_defaults(func=cmd_train_ga_grasp)

@@ -20,8 +20,8 @@ What is implemented (simplifications documented):
   when inside the cylinder of radius 5 cm along the approach from −2 to +4 cm
   (others replaced by the seed itself, as GSNet's ball query pads), a shared MLP on
   ``offset/radius ⊕ f_j`` and a max over the group.  Grouping among the M seeds, not
-  all points, is what GSNet does too.  Without it (``grouping="none"``, the weights
-  up to 5250 steps) the head must read the in-plane angle from one seed's feature; the
+  all points, is what GSNet does too.  Without it (``grouping="none"``, for checkpoints
+  trained without grouping) the head must read the in-plane angle from one seed's feature; the
   grouped offsets show the local shape in the frame the angle is measured in.
   EconomicGrasp's focal representation module is not implemented.  Output (B, M, A, D, 2):
   channel 0 a score logit ``s`` (score = σ(s) ∈ [0, 1]), channel 1 the width in

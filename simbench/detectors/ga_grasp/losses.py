@@ -18,7 +18,7 @@ targets.  Choices made here (documented deviations are marked †):
     - ``L_a = CE(logsumexp_d s[:, d], a*)`` over P (angle classification,
       EconomicGrasp);
     - ``L_d = CE(s[a*, :], d*)`` over P (depth classification at the GT angle);
-    - † with ``soft=True`` (what ``simbench train`` uses since the 5250-step weights) the
+    - † with ``soft=True`` (what ``simbench train`` uses by default) the
       one-hot targets become distributions over the *positive* cells,
       ``p_a ∝ max_d q[a, d]`` and ``p_d ∝ q[a*, d]``, and CE is ``−Σ p log softmax``: our
       labels often hold several cells of equal score (μ = 0.1 on many angles of a box),

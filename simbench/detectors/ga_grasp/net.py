@@ -50,7 +50,7 @@ MinkowskiEngine's generative/pruning U-Nets):
   predictions; the FPS candidates are then the *ground-truth* graspable voxels
   (teacher forcing, like GSNet's training-time graspness masking).
 
-FPS: :func:`farthest_point_sampling`, pure torch, one vectorised distance
+FPS: :func:`simbench.nn.sampling.farthest_point_sampling`, pure torch, one vectorised distance
 update per selected seed.  With ``n < M`` candidates the n FPS indices are
 repeated cyclically to M (GSNet pads the same way by resampling).
 """
@@ -72,13 +72,13 @@ from simbench.nn.sparse_conv import (
     SparseLinear,
     SparseReLU,
 )
+from simbench.nn.sampling import farthest_point_sampling
 from simbench.nn.sparse_tensor import SparseTensor, coord_hash
 
 __all__ = [
     "GAGraspConfig",
     "GAGraspNet",
     "ResBlock",
-    "farthest_point_sampling",
     "pool_labels",
 ]
 
@@ -103,7 +103,7 @@ class GAGraspConfig:
         max_width: largest decoded gripper width (Robotiq 2F-85: 0.085 m).
         grasp_height: finger height written to the 17-column rows (GraspNet 0.02).
         grouping: the grasp head's seed grouping, ``"cylinder"`` (GSNet CloudCrop) or
-            ``"none"`` (the weights up to 5250 steps; :mod:`~simbench.detectors.ga_grasp.head`).
+            ``"none"`` (checkpoints trained without grouping; :mod:`~simbench.detectors.ga_grasp.head`).
     """
 
     width_multiplier: float = 1.0
@@ -195,32 +195,6 @@ def pool_labels(
         0, idx, fine_labels[hit].to(out.dtype), reduce="amax", include_self=True
     )
     return out
-
-
-def farthest_point_sampling(xyz: torch.Tensor, m: int, start: int = 0) -> torch.Tensor:
-    """Farthest point sampling of ``m`` indices from ``xyz`` (n, 3).
-
-    Greedy: ``i_0 = start``, ``d_j = ‖p_j − p_{i_0}‖²``, then for t = 1..m−1
-    ``i_t = argmax_j d_j`` and ``d_j ← min(d_j, ‖p_j − p_{i_t}‖²)``; each step is
-    one vectorised O(n) update.  If ``n < m`` the n indices (all points, in FPS
-    order) are repeated cyclically.  Returns (m,) int64.
-    """
-    n = int(xyz.shape[0])
-    if n == 0:
-        raise ValueError("FPS needs at least one point")
-    k = min(m, n)
-    pts = xyz.detach()
-    idx = torch.empty(k, dtype=torch.int64, device=xyz.device)
-    dist = torch.full((n,), float("inf"), dtype=pts.dtype, device=xyz.device)
-    cur = int(start) % n
-    for t in range(k):
-        idx[t] = cur
-        d = ((pts - pts[cur]) ** 2).sum(dim=1)
-        dist = torch.minimum(dist, d)
-        cur = int(torch.argmax(dist))
-    if k < m:
-        idx = idx[torch.arange(m, device=xyz.device) % k]
-    return idx
 
 
 class GAGraspNet(nn.Module):

@@ -44,12 +44,12 @@ object surface, ``R`` columns approach / closing / height, score ``1.1 − μ``.
       taken mod π (a parallel gripper is symmetric under θ → θ + π) and binned to
       the nearest of ``θ_k = k·π/A`` (cyclic); **depth** to the nearest of
       ``d_k = 0.01·(k + 1)`` m (GraspNet, clamped to the grid);
-    - † **view spreading** (``view_spread_deg``, ``simbench train`` default 15° since the
-      5250-step weights; 0 = GSNet's nearest view only): GraspNet labels each point at
+    - † **view spreading** (``view_spread_deg``, ``simbench train`` default 15°; 0 = GSNet's
+      nearest view only): GraspNet labels each point at
       the network's own 300 views, ours at 24 approach views per point (docs/dataset.md),
       so nearest-view binning leaves ≥ 276 of the 300 views of every point unlabelled
-      and the predicted view of most seeds holds no label at all (measured on the
-      5250-step weights: 9 % of positive seeds).  A label is therefore also counted at
+      and the predicted view of most seeds holds no label at all (measured on a
+      network trained with nearest-view targets for 5250 steps: 9 % of positive seeds).  A label is therefore also counted at
       every view within ``view_spread_deg`` of its approach, its angle re-measured in
       that view's frame (:func:`spread_to_views`) — the same grasp turned onto a nearby
       approach, which a 24-view sampling (≈ 41° apart) says nothing against;

@@ -195,8 +195,8 @@ def train(
     """Train (or resume) GA-Grasp; see the module docstring for the files written.
 
     ``view_spread_deg`` / ``soft_targets``: :class:`SeedTargeter`'s view spreading and
-    the soft angle/depth CE of :func:`ga_grasp_loss` (0 / False = the targets of the
-    first 5250-step weights).  ``init_weights``: a ``model.pt`` whose weights a *fresh*
+    the soft angle/depth CE of :func:`ga_grasp_loss` (0 / False = nearest-view,
+    one-hot targets).  ``init_weights``: a ``model.pt`` whose weights a *fresh*
     run starts from (:func:`init_from`: matching tensors copied; new optimiser, step 1);
     ignored when resuming.  ``track_repeat``: views of a track listed that many times per
     epoch (:func:`view_pool`; e.g. ``{"transparent": 2}``), other tracks once.

@@ -10,15 +10,15 @@ Loss of one step (targets: :mod:`simbench.detectors.locnet.targets`):
   (``y' = y·K``, :func:`simbench.detectors.locnet.targets.class_kernel`) and normalised to a
   distribution, ``L_va = mean_p −Σ_c (y'_pc / Σ_c' y'_pc') log softmax(z_p)_c`` (softmax with normalised
   multi-hot targets: Mahajan et al. 2018, multi-label ranking). The paper trains independent
-  per-class confidences (multi-label BCE, §2.2); that variant, tried first here (sum of 400
-  BCEs), stayed below a constant most-frequent-class guess after 150 steps (held-out top-1
+  per-class confidences (multi-label BCE, §2.2); that variant (sum of 400
+  BCEs) stays below a constant most-frequent-class guess after 150 steps (held-out top-1
   2.7 % vs 3.5 %), too slow for a minutes-long CPU run;
 * ``loss = L_loc + L_va``.
 
 Optimiser Adam, lr 1e-3 (Chu et al. §4.2); the paper's ÷10 every 20 epochs does not fit a
 few-epoch CPU run, so the lr decays by a cosine over the run
 (:func:`simbench.detectors.ga_grasp.train.cosine_lr`). Batches are a function of ``(seed, step)``
-(:func:`simbench.detectors.ga_grasp.train.batch_indices`, jitter/pixel RNG seeded by ``(seed, step)``),
+(:func:`simbench.nn.training.batch_indices`, jitter/pixel RNG seeded by ``(seed, step)``),
 so a resumed run sees the batches an uninterrupted one would.
 
 Files in ``out_dir``: ``train_log.csv`` (one row per step, appended as it ends:

@@ -1,19 +1,19 @@
 """RGB-only grasping: a learned depth estimate of ``obs.rgb`` fed to the antipodal detector.
 
-Seed 001's premise (Tan et al., "Attention-Based Grasp Detection With Monocular Depth
-Estimation"): predict depth from a colour image and detect 6-DoF grasps on the predicted
-cloud, so no depth sensor is needed. Here:
+Tan et al.'s premise ("Attention-Based Grasp Detection With Monocular Depth Estimation";
+docs/references.md): predict depth from a colour image and detect 6-DoF grasps on the
+predicted cloud, so no depth sensor is needed. Here:
 
 1. :func:`simbench.detectors.monodepth.predict.predict_depth`: the shipped
    :class:`~simbench.detectors.monodepth.net.DepthNet` (trained on simbench RGB → true depth, glass
    included) predicts metric depth from ``obs.rgb`` and the camera pose (``obs.K``,
    ``obs.world_T_cam``) with the table plane (``table_z``, a workcell constant: z = 0 in
-   table4) as its scale prior; seed 001's refinement (eqs. 1-3) keeps pixels where two
+   table4) as its scale prior; Tan et al.'s refinement (eqs. 1-3) keeps pixels where two
    estimates (image and mirror image) agree within ``tau``;
 2. a new :class:`Observation` with that depth (same RGB, camera; no ground truth) goes to
    :class:`~simbench.detectors.antipodal.AntipodalDetector`.
 
-``obs.depth`` (the sensor) and ``obs.privileged`` are never read. Seed 001's attention
+``obs.depth`` (the sensor) and ``obs.privileged`` are never read. Tan et al.'s attention
 fusion (VGG/GGV) and VoteGrasp voting are not implemented (docs/detectors/monodepth.md).
 """
 from __future__ import annotations
@@ -53,7 +53,7 @@ class MonoDepthConfig:
 
 @register("monodepth")
 class MonoDepthDetector(Detector):
-    """RGB only: learned monocular depth (seed 001's premise) -> antipodal grasps."""
+    """RGB only: learned monocular depth (Tan et al.'s premise) -> antipodal grasps."""
 
     Config = MonoDepthConfig
 

@@ -6,7 +6,7 @@ Per view, at the camera's full resolution, against ``depth_clean`` (true depth, 
 included; pixels with a target: 0 < d < 2 m), three estimates are scored:
 
 - ``monodepth D̄``: the mean of the two flip estimates everywhere (τ = ∞);
-- ``monodepth``: seed 001's refined depth (eq. 3, holes where δ ≥ τ) — what the detector gets;
+- ``monodepth``: Tan et al.'s refined depth (eq. 3, holes where δ ≥ τ) — what the detector gets;
 - ``sensor``: the dataset's noisy ``depth`` (the suite's noise model), what ``antipodal`` gets;
 
 on four pixel sets: all, object pixels, transparent-object pixels, opaque-object pixels.

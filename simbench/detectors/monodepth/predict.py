@@ -1,6 +1,6 @@
-"""Full-frame metric depth from one RGB image, with seed 001's two-estimate refinement.
+"""Full-frame metric depth from one RGB image, with Tan et al.'s two-estimate refinement.
 
-Seed 001 (Tan et al., §III.A, eqs. 1-3) runs two depth networks (DPT and iDisc) and keeps
+Tan et al. (§III.A, eqs. 1-3; docs/references.md) run two depth networks (DPT and iDisc) and keeps
 their mean only where they agree:
 
     δ(u, v) = |D₁ − D₂|,   D̄ = (D₁ + D₂)/2,   I_d = D̄ if δ < τ else NaN (here: 0 = invalid)
@@ -35,7 +35,7 @@ from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig, normalise
 
 __all__ = ["DEFAULT_TAU_M", "DepthPrediction", "load_depth_model", "predict_depth"]
 
-DEFAULT_TAU_M = 0.01  # seed 001's τ (eq. 3); its value is not given there — chosen here, see card
+DEFAULT_TAU_M = 0.01  # Tan et al.'s τ (eq. 3); its value is not given there — chosen here, see card
 MODEL_FORMAT = "simbench.monodepth/1"
 
 

@@ -2,7 +2,7 @@
 
 For each steep view of the split (:class:`~simbench.detectors.planar.data.PlanarViewDataset`):
 
-- ``loss``: the training loss (:func:`~simbench.detectors.planar.train.map_losses`) on the view;
+- ``loss``: the training loss (:func:`~simbench.detectors.planar.losses.map_losses`) on the view;
 - **top-1 hit**: the best peak of the smoothed predicted Q (:mod:`simbench.detectors.planar.decode`)
   is a hit when it lies on a labelled pixel (target Q > 0) and its angle is within 30° of
   the label angle there, ``|θ̂ − θ| mod π ≤ 30°`` — the angle half of the Cornell/Jacquard
@@ -20,6 +20,7 @@ import torch
 
 from simbench.detectors.planar.data import PlanarViewDataset
 from simbench.detectors.planar.decode import find_peaks, smooth_maps
+from simbench.detectors.planar.losses import map_losses
 from simbench.detectors.planar.nets import NetConfig
 
 __all__ = ["ANGLE_TOL_DEG", "top1_hit", "evaluate"]
@@ -42,7 +43,6 @@ def evaluate(model: torch.nn.Module, data_dir: Path, cfg: NetConfig, split: str 
              max_views: int = 64) -> dict[str, float]:
     """``{views, loss, top1_hit}`` over up to ``max_views`` evenly spaced split views
     (``{views: 0}`` when the split has none)."""
-    from simbench.detectors.planar.train import map_losses  # noqa: PLC0415 - avoid an import cycle
 
     try:
         ds = PlanarViewDataset(Path(data_dir), split, cfg)

@@ -34,17 +34,17 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from simbench.nn.checkpoints import atomic_save, read_log, write_log
+from simbench.nn.training import batch_indices
 from simbench.detectors.planar.card import model_card
 from simbench.detectors.planar.data import PlanarViewDataset
 from simbench.detectors.planar.evaluate import evaluate
+from simbench.detectors.planar.losses import LOSS_KEYS, map_losses
 from simbench.detectors.planar.nets import NetConfig, build_net
 
-__all__ = ["LOG_FIELDS", "TrainResult", "batch_indices", "map_losses", "train"]
+__all__ = ["LOG_FIELDS", "TrainResult", "train"]
 
-LOSS_KEYS = ("loss", "l_q", "l_cos", "l_sin", "l_width")
 LOG_FIELDS = ("step", *LOSS_KEYS, "lr", "wall_s")
 
 
@@ -60,15 +60,6 @@ class TrainResult:
     eval: dict[str, float]
 
 
-def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
-    """Dataset indices of 1-based ``step``: consecutive slices of per-epoch permutations."""
-    out = []
-    for k in range((step - 1) * batch_size, step * batch_size):
-        epoch, pos = divmod(k, n)
-        out.append(int(np.random.default_rng(seed + epoch).permutation(n)[pos]))
-    return out
-
-
 def _augment(seed: int, step: int, slot: int, size: int,
              window: int | None) -> tuple[int, tuple[int, int, int] | None]:
     """Flip code and window of batch slot ``slot`` of ``step``: a function of those only."""
@@ -78,19 +69,6 @@ def _augment(seed: int, step: int, slot: int, size: int,
     rng = np.random.default_rng(h)
     r, c = rng.integers(0, size - window + 1, size=2)
     return h % 4, (int(r), int(c), window)
-
-
-def map_losses(pred: torch.Tensor, target: torch.Tensor, arch: str) -> dict[str, torch.Tensor]:
-    """Per-map losses (MSE for GG-CNN, smooth L1 for GR-ConvNet) and their sum ``loss``."""
-    fn = F.mse_loss if arch == "ggcnn" else F.smooth_l1_loss
-    parts = {k: fn(pred[:, i], target[:, i]) for i, k in enumerate(LOSS_KEYS[1:])}
-    return {"loss": sum(parts.values()), **parts}  # type: ignore[dict-item]
-
-
-
-
-
-
 
 
 def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int = 1000,

@@ -10,7 +10,6 @@ import torch
 from simbench.detectors.ga_grasp.net import (
     GAGraspConfig,
     GAGraspNet,
-    farthest_point_sampling,
 )
 from simbench.detectors.ga_grasp.head import (
     CylinderGroup,
@@ -191,23 +190,6 @@ def test_loss_backward_and_overfit() -> None:
         last = float(loss.detach())
     print(f"\noverfit: loss {first:.3f} -> {last:.3f}")
     assert last < 0.7 * first
-
-
-def test_fps_distinct_and_spread() -> None:
-    g = torch.Generator().manual_seed(0)
-    pts = torch.rand(2000, 3, generator=g)
-    idx = farthest_point_sampling(pts, 64)
-    assert len(torch.unique(idx)) == 64
-
-    def min_pd(i: torch.Tensor) -> float:
-        d = torch.cdist(pts[i], pts[i])
-        d.fill_diagonal_(float("inf"))
-        return float(d.min())
-
-    rand = sum(min_pd(torch.randperm(2000, generator=g)[:64]) for _ in range(20)) / 20
-    assert min_pd(idx) > rand
-    few = farthest_point_sampling(pts[:10], 64)
-    assert few.shape == (64,) and len(torch.unique(few)) == 10
 
 
 @pytest.mark.parametrize("w", [1.0, 0.5])

@@ -34,16 +34,8 @@ from simbench.evaluation.gate import (
 )
 from simbench.api.grasps import GraspSet
 from simbench.evaluation.metrics import one_sided_drop_test
-from simbench.api.records import (
-    AttemptRecord,
-    EpisodeRecord,
-    attempts_frame,
-    episodes_frame,
-    is_counted,
-    read_attempts,
-    read_episodes,
-    write_parquet,
-)
+from simbench.api.records import AttemptRecord, EpisodeRecord, is_counted
+from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 
 
 class ShuffledAntipodal(AntipodalDetector):

@@ -14,7 +14,8 @@ import pytest
 
 from simbench.cli import main
 from simbench.evaluation.compare import CompareError, compare_runs, mcnemar_exact, pair_runs, paired_bootstrap
-from simbench.api.records import AttemptRecord, EpisodeRecord, attempts_frame, episodes_frame, write_parquet
+from simbench.api.records import AttemptRecord, EpisodeRecord
+from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 
 SUITE = {"name": "ci", "tracks": {"general": {"objects": [4, 6]}, "transparent": {"objects": [4]}}}
 

@@ -19,7 +19,7 @@ from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig, normalise
 from simbench.detectors.monodepth.predict import load_depth_model, predict_depth
 from simbench.detectors.monodepth.train import train_step
 from simbench.api.weights import policy_path
-from tests.frames import fraction_on_objects, rendered_frame
+from frames import fraction_on_objects, rendered_frame
 
 # Coarse labels and 160x120 views keep generation at a few seconds (as tests/test_ga_grasp_train.py).
 GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",

@@ -21,10 +21,7 @@ from simbench.sensing.noise_opaque import apply_d435, stereo_shadow_mask
 from simbench.sensing.noise_transparent import transparent_depth
 from simbench.geometry.pointcloud import transform_points
 
-try:
-    from test_sensing import CAM_POS, KINDS, OBJECTS, build_scene
-except ImportError:  # tests/ imported as a package
-    from tests.test_sensing import CAM_POS, KINDS, OBJECTS, build_scene
+from test_sensing import CAM_POS, KINDS, OBJECTS, build_scene
 
 
 @pytest.fixture(scope="module")

@@ -22,18 +22,8 @@ from simbench.evaluation.metrics import (
     track_totals,
     wilson_interval,
 )
-from simbench.api.records import (
-    ATTEMPT_SCHEMA,
-    EPISODE_SCHEMA,
-    OUTCOMES,
-    AttemptRecord,
-    EpisodeRecord,
-    attempts_frame,
-    episodes_frame,
-    read_attempts,
-    read_episodes,
-    write_parquet,
-)
+from simbench.api.records import ATTEMPT_SCHEMA, EPISODE_SCHEMA, OUTCOMES, AttemptRecord, EpisodeRecord
+from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 from simbench.evaluation.report import render_comparison, render_report
 
 # Seed 000, Table 4: (objects, attempts) per scene; successes = objects (all cleared).

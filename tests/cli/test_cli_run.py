@@ -15,7 +15,7 @@ from simbench.cli import main
 from simbench.api.detector import Detector
 from simbench.api.grasps import GraspSet
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 TINY_SUITE = """
 [suite]
 name = "tiny"
