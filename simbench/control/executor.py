@@ -1,6 +1,7 @@
 """Pick-and-place execution through physics: IK targets tracked by joint position actuators.
 
-One call of :meth:`PickPlaceExecutor.execute` performs the execution step of an episode (docs/evaluation.md, step 4) for one grasp:
+One call of :meth:`PickPlaceExecutor.execute` executes one grasp (step 4 of an episode,
+docs/evaluation.md; the motion in docs/robot.md):
 
 1. pre-shape the gripper to the grasp width (plus clearance), while
 2. translating the TCP to the pre-grasp point keeping the initial orientation; rotate to the
@@ -295,7 +296,7 @@ class PickPlaceExecutor:
 
     # -- the pick-and-place sequence --------------------------------------------------------
     def execute(self, data: mujoco.MjData, grasp_tcp: np.ndarray, width: float) -> ExecutionResult:
-        """Run the full pick-and-place (docs/robot.md) for a TCP grasp pose (4×4, world), opening."""
+        """Run the pick-and-place (docs/robot.md) for a TCP grasp pose (4×4, world) and opening."""
         cfg, sp = self.config, self.config.speeds
         t_start = data.time
         self._warnings0 = divergence_warnings(data)

@@ -4,8 +4,8 @@ The dataset's labels and ``simbench eval-ap`` judge a grasp with the *same* func
 *same* geometry, so a ground-truth label always passes its own evaluation:
 
 - the **AP gripper** (:data:`AP_GEOMETRY`): GraspNet-1Billion's evaluation gripper (Fang et al.
-  2020; docs/evaluation.md) in :mod:`simbench.geometry.gripper` boxes: fingers 10 mm thick (along the
-  closing axis y), 20 mm high (z, the GraspNet grasp height) and 60 mm long behind the
+  2020; docs/evaluation.md) in :mod:`simbench.geometry.gripper` boxes: fingers 10 mm thick
+  (along the closing axis y), 20 mm high (z, the GraspNet grasp height) and 60 mm long behind the
   fingertips, at exactly ``±width/2`` (no pre-shape clearance), a 20 mm bottom plate
   behind them spanning the 85 mm stroke plus both fingers; no camera, no approach sweep;
   pads (the closing region) 35 mm long (the 2F-85's) × 20 mm;

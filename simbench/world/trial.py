@@ -1,8 +1,8 @@
 """One trial of a scene: seeded layout, robot at its observation pose, ready to sense.
 
-Seeds (docs/evaluation.md): the object set comes from (suite, track, scene); a trial's layout and its
-sensor noise come from (suite, track, scene, trial, seed), through independent streams so that
-changing the noise model never changes the layout.
+Seeds (docs/evaluation.md): the object set comes from (suite, track, scene); a trial's layout
+and its sensor noise come from (suite, track, scene, trial, seed), through independent streams
+so that changing the noise model never changes the layout.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """GA-Grasp grasp head (GA-Grasp §3.4) and decoding to GraspNet 17-column rows.
 
-GA-Grasp §3.4 (docs/references.md): "we apply the MLP to the sampled seed points to generate two outputs:
-M × C residual features for grasp generation and M × V vectors for view-wise
+GA-Grasp §3.4 (docs/references.md): "we apply the MLP to the sampled seed points to generate
+two outputs: M × C residual features for grasp generation and M × V vectors for view-wise
 graspable landscapes ... the output size is M × (A × D × 2)" (score, width).
 
 What is implemented (simplifications documented):

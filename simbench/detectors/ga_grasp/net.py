@@ -103,7 +103,8 @@ class GAGraspConfig:
         max_width: largest decoded gripper width (Robotiq 2F-85: 0.085 m).
         grasp_height: finger height written to the 17-column rows (GraspNet 0.02).
         grouping: the grasp head's seed grouping, ``"cylinder"`` (GSNet CloudCrop) or
-            ``"none"`` (checkpoints trained without grouping; :mod:`~simbench.detectors.ga_grasp.head`).
+            ``"none"`` (for checkpoints trained without grouping;
+            :mod:`~simbench.detectors.ga_grasp.head`).
     """
 
     width_multiplier: float = 1.0
@@ -241,7 +242,8 @@ class GAGraspNet(nn.Module):
         self.decoder = nn.ModuleList(
             _DecoderLevel(dins[i], skips[i], d[i]) for i in range(4)
         )
-        # Pruning heads on dec2, dec3, dec4 (strides 4, 2, 1): GA-Grasp §3.3 three-level supervision.
+        # Pruning heads on dec2, dec3, dec4 (strides 4, 2, 1): GA-Grasp §3.3's three-level
+        # supervision.
         self.prune_heads = nn.ModuleList(SparseLinear(d[i], 1) for i in (1, 2, 3))
         self.feat_dim = d[3]
         self.head = GraspHead(

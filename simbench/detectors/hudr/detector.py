@@ -134,8 +134,8 @@ class HUDRDetector(Detector):
         scene = scene[dense]
         if len(scene) == 0:
             return GraspSet.empty()
-        # The table is horizontal in the world (docs/conventions.md): its height is the world z of the
-        # foot of the perpendicular from the camera, −d·n in the camera frame.
+        # The table is horizontal in the world (docs/conventions.md): its height is the world z
+        # of the foot of the perpendicular from the camera, −d·n in the camera frame.
         table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
         R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
         t_w = C.t @ T[:3, :3].T + T[:3, 3]

@@ -55,7 +55,7 @@ class LocNetDetectorConfig:
 
 @register("locnet")
 class LocNetDetector(Detector):
-    """LocNet + ViewAngleNet (Chu et al.): location heatmap, view-angle classes, feasible grasp search."""
+    """LocNet + ViewAngleNet: location heatmap, view-angle classes, feasible grasp search."""
 
     Config = LocNetDetectorConfig
 

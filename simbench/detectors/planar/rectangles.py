@@ -49,7 +49,7 @@ FloatArray = NDArray[np.float64]
 
 MAX_TILT_DEG = 30.0      # approach within 30° of the optical axis (see module doc)
 JAW_M = 0.022            # 2F-85 pad width (docs/robot.md): the rectangle's short side
-WIDTH_SCALE_PX = 150.0   # GG-CNN width-map normalisation: width_px / 150 (AAU handover thesis §4.1.1)
+WIDTH_SCALE_PX = 150.0   # GG-CNN width normalisation: width_px / 150 (AAU handover thesis §4.1.1)
 
 
 def wrap_angle(theta: NDArray[np.floating]) -> FloatArray:
