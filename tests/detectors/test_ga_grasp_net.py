@@ -1,4 +1,4 @@
-"""GA-Grasp network, grasp head decoding, loss eq. (1) and FPS (issue 6 item 3)."""
+"""GA-Grasp network, grasp head decoding, loss eq. (1)."""
 
 from __future__ import annotations
 

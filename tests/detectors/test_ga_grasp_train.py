@@ -1,4 +1,4 @@
-"""GA-Grasp training pipeline: targets, dataset, `simbench train ga_grasp` (issue 6)."""
+"""GA-Grasp training pipeline: targets, dataset, `simbench train ga_grasp`."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""HUDR (seed 004): RANSAC, DBSCAN, the corner construction, the classical segmenter measured
+"""HUDR (Yin et al., docs/references.md): RANSAC, DBSCAN, the corner construction, the classical segmenter measured
 against ground truth, and the detector on real rendered table4 frames."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""LocNet + ViewAngleNet (seed 002): targets, feasible grasp search, training, shipped weights."""
+"""LocNet + ViewAngleNet (Chu et al., docs/references.md): targets, feasible grasp search, training, shipped weights."""
 
 from __future__ import annotations
 
@@ -193,7 +193,7 @@ def test_train_resume_card_and_cli(tmp_path: Path) -> None:
     assert main(["train", "locnet", "--data", str(data), "--out", str(tmp_path / "cli"),
                  "--steps", "1", "--batch-size", "1", "--eval-views", "1", "--quiet"]) == 0
     card = (tmp_path / "cli" / "model_card.md").read_text()
-    assert "seed 002" in card and "| steps | 1 " in card and "peak_precision" in card
+    assert "Chu, Zhu & Lin" in card and "| steps | 1 " in card and "peak_precision" in card
     bad = subprocess.run([sys.executable, "-m", "simbench.cli", "train", "locnet", "--data",
                           str(tmp_path), "--out", str(tmp_path / "x")],
                          capture_output=True, text=True, check=False)

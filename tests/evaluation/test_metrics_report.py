@@ -26,7 +26,7 @@ from simbench.api.records import ATTEMPT_SCHEMA, EPISODE_SCHEMA, OUTCOMES, Attem
 from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 from simbench.evaluation.report import render_comparison, render_report
 
-# Seed 000, Table 4: (objects, attempts) per scene; successes = objects (all cleared).
+# GA-Grasp (docs/references.md), Table 4: (objects, attempts) per scene; successes = objects (all cleared).
 PAPER = {
     "transparent": [(7, 9), (7, 8), (7, 9), (7, 10), (6, 6), (8, 11), (8, 8)],
     "general": [(7, 7), (7, 8), (7, 7), (6, 8), (6, 7), (8, 8), (7, 8)],

@@ -1,5 +1,5 @@
 """Depth-noise models (simbench.sensing.depth_noise and friends): determinism, configuration,
-and measured statistics against DESIGN §7 on the rendered test scene of test_sensing.py."""
+and measured statistics against the D435 figures of docs/robot.md on the rendered test scene of test_sensing.py."""
 from __future__ import annotations
 
 import cv2

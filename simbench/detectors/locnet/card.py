@@ -39,7 +39,7 @@ def model_card(data_dir: Path, config: dict[str, Any], settings: dict[str, Any],
     return f"""# LocNet + ViewAngleNet model card (simbench)
 
 Source paper: Chu, Zhu & Lin, "Intelligent 6-DoF Robotic Grasping and Manipulation System
-Using Deep Learning" (seed 002). Trained by `simbench train locnet`
+Using Deep Learning" (docs/references.md). Trained by `simbench train locnet`
 (simbench/detectors/locnet/train.py); detector `locnet` (simbench/detectors/locnet/detector.py); card of the
 method and its simplifications: docs/detectors/locnet.md.
 
