@@ -67,7 +67,7 @@ COUNT_KEYS: tuple[str, ...] = (
 )
 """The per-track counts of a baseline."""
 TESTS_PER_TRACK = 4  # success rate, attempts per episode, completion, declutter
-REGENERATE = "results/baselines/make_antipodal_ci.sh"
+REGENERATE = "experiments/make_antipodal_ci.sh"
 
 
 class GateError(ValueError):

@@ -147,7 +147,7 @@ def _healthy(folder, seed: int = 0, general=GENERAL, transparent=TRANSPARENT, ge
 
 @pytest.fixture
 def ci_baseline(tmp_path):
-    """The healthy run at seeds 0..10 pooled, as results/baselines/make_antipodal_ci.sh pools them."""
+    """The healthy run at seeds 0..10 pooled, as experiments/make_antipodal_ci.sh pools them."""
     runs = [_healthy(tmp_path / f"seed{s}", seed=s) for s in range(11)]
     write_baseline(runs, tmp_path / "ci.json")
     return tmp_path / "ci.json"
@@ -176,7 +176,7 @@ def test_a_format_1_baseline_is_refused_with_the_way_to_renew_it(tmp_path, capsy
     assert main(["check", str(base), "--baseline", str(tmp_path / "old.json")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "simbench-baseline/1" in err
-    assert "regenerate it with results/baselines/make_antipodal_ci.sh" in err
+    assert "regenerate it with experiments/make_antipodal_ci.sh" in err
     with pytest.raises(GateError, match="make_antipodal_ci.sh"):
         load_baseline(tmp_path / "old.json")
 

@@ -1,6 +1,6 @@
 """Print the README's comparison table from what make_comparison.sh wrote.
 
-    python results/compare/readme_table.py
+    python experiments/readme_table.py
 
 Reads ``results/compare/table4/<detector>/table4.csv`` (the Total rows of each track; the
 interval is the episode-bootstrap 95 % interval of the success rate) and
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1] / "results" / "compare"
 ORDER = ["oracle", "antipodal", "ga_grasp", "ggcnn", "grconvnet", "locnet", "hudr", "monodepth"]
 TRACKS = ["transparent", "general"]
 

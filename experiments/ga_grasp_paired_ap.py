@@ -5,7 +5,7 @@ AP is the mean of their per-view differences (``view_AP``); its 95 % interval co
 bootstrap over views (10,000 resamples, seed 0). The interval covers the choice of test
 views, not training noise (another training seed can move a network's AP further).
 
-    python results/ga_grasp/paired_ap.py FILE.json [MORE.json ...] [REFERENCE]
+    python experiments/ga_grasp_paired_ap.py FILE.json [MORE.json ...] [REFERENCE]
 
 Default reference: the first detector. Several files are joined (they must hold the same views
 in the same order: the same dataset and ``--max-scenes`` / ``--max-views``).

@@ -4,13 +4,13 @@
 # and GraspNet AP on the dataset's test split (first 4 views of each test scene) where a dataset
 # exists. Resumable: rerunning skips finished episodes (a run whose detector weights changed is
 # refused by `simbench run`: delete that detector's run folder first).
-#   results/compare/make_comparison.sh [RUNS_DIR]        (default runs/compare)
+#   experiments/make_comparison.sh [RUNS_DIR]        (default runs/compare)
 # Environment: DETECTORS (space-separated, default all built-ins), TRIALS (5), GA_TRIALS (10),
 # WORKERS (2), DATA (data/table4-grasp), VIEWS (4), STAGES ("runs ap", either or both).
 # Writes results/compare/table4/<detector>/{report.md,table4.csv}, results/compare/table4.md and
 # results/compare/ap/<detector>.{md,json}.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 out="${1:-runs/compare}"
 dets="${DETECTORS:-oracle antipodal ga_grasp ggcnn grconvnet locnet hudr monodepth}"
 stages="${STAGES:-runs ap}"

@@ -12,7 +12,7 @@
 # with the shipped and session-5 weights evaluated alongside). The shipped network
 # (policies/ga_grasp/) is not one of these: it had three stages (its model card).
 set -euo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 data="${DATA:-data/table4-grasp}"
 work="${WORK:-runs/ga_grasp_train}"
 steps="${STEPS:-2000}"

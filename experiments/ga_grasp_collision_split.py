@@ -8,7 +8,7 @@ that hits (fingers, palm, camera, table) and whether the full 85 mm opening woul
 cleared it (then the width was too narrow); all grasps by how far the grasp centre lies from the
 owner's true surface (a centre off the surface means the grasp sits on misplaced depth).
 
-    python results/ga_grasp/diagnose/collision_split.py DETECTOR SPLIT N_SCENES N_VIEWS
+    python experiments/ga_grasp_collision_split.py DETECTOR SPLIT N_SCENES N_VIEWS
 """
 from __future__ import annotations
 

@@ -2,12 +2,12 @@
 # Regenerate antipodal-ci.json, the baseline .ci/run checks against: the CI configuration
 # (antipodal, ci_suite.toml, 4 scenes x 2 trials per track) with seeds 0..23, pooled, then
 # measure the gate's A/A false-alarm rate and power from the same runs.
-#   results/baselines/make_antipodal_ci.sh [RUNS_DIR]      (default runs/ci_aa; resumable)
+#   experiments/make_antipodal_ci.sh [RUNS_DIR]      (default runs/ci_aa; resumable)
 # Run it after an intentional change to the detector, the control, the world or the suite
 # (~30 min on 2 cores). Pooling 24 seeds makes the baseline's rates precise, which is where
 # the gate's power comes from; CI's own run uses a seed outside the pool (see README.md).
 set -euo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 work="${1:-runs/ci_aa}"
 runs=()
 for seed in $(seq 0 23); do

@@ -1,6 +1,6 @@
 """How often GA-Grasp's best (angle, depth) cell holds a positive label, against chance.
 
-    python results/ga_grasp/finetune/angle_hit_rate.py MODEL_PT SPLIT N_VIEWS
+    python experiments/ga_grasp_angle_hit_rate.py MODEL_PT SPLIT N_VIEWS
 
 On N random views of SPLIT (data/table4-grasp), the network is run with the ground-truth
 graspable voxels and, per seed, the ground-truth view (nearest-view labels, no spreading, so
