@@ -1,5 +1,6 @@
 """The README's plug-in example (kept identical; tests/test_cli_run.py runs it)."""
 import numpy as np
+
 from simbench.api.detector import Detector, Observation
 from simbench.api.grasps import GraspSet
 

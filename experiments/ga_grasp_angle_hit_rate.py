@@ -16,10 +16,10 @@ import numpy as np
 import torch
 
 from simbench.detectors.ga_grasp.data import GraspViewDataset, collate
-from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.detectors.ga_grasp.net import GAGraspNet
 from simbench.detectors.ga_grasp.targets import SeedTargeter
-from simbench.nn.sparse_tensor import SparseTensor
+from simbench.detectors.ga_grasp.train import config_from_dict
+
 torch.set_num_threads(2)
 w = sys.argv[1]; split = sys.argv[2]; n = int(sys.argv[3])
 ck = torch.load(w, weights_only=False)

@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from simbench.world.suite import load_suite, stable_seed
-from simbench.evaluation.ap import _observation, _scene_geometry, taken_grasps
+from simbench.api.registry import get_detector
 from simbench.dataset.scene_labels import rows_to_poses
 from simbench.dataset.storage import read_view, view_path
-from simbench.api.registry import get_detector
+from simbench.evaluation.ap import _observation, _scene_geometry, taken_grasps
 from simbench.geometry.gripper import _points_in_boxes, collision_free, gripper_boxes
+from simbench.world.suite import load_suite, stable_seed
 
 PARTS = ("finger", "finger", "palm", "camera")
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from simbench.detectors.antipodal import AntipodalDetector
 from simbench.api.detector import Observation
 from simbench.api.grasps import GraspSet
+from simbench.detectors.antipodal import AntipodalDetector
 from simbench.geometry.depth_holes import fill_dense_holes
 
 

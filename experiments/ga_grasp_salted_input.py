@@ -1,5 +1,6 @@
 from simbench.detectors.ga_grasp.detector import GAGraspDetector
 
+
 class Salted(GAGraspDetector):
     """Experiment only: same detector, another point-sampling stream (noise floor)."""
     def __init__(self, salt: int = 1, **kw):

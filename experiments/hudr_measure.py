@@ -23,10 +23,10 @@ import time
 import numpy as np
 
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from simbench.world.suite import load_suite
 from simbench.api.detector import Observation
 from simbench.detectors.hudr.detector import HUDRDetector
 from simbench.harness.episode import SceneRuntime, first_observation
+from simbench.world.suite import load_suite
 
 
 def render(track: str, scene: int) -> Observation:

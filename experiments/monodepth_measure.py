@@ -35,8 +35,8 @@ def fraction_on_objects(grasp_t: np.ndarray, obs, radius: float = 0.02) -> float
 
 def _frame(track: str, scene: int):
     import simbench  # noqa: F401  (MUJOCO_GL before mujoco)
-    from simbench.world.suite import load_suite
     from simbench.harness.episode import SceneRuntime, first_observation
+    from simbench.world.suite import load_suite
 
     suite = load_suite("table4")
     rt = SceneRuntime.build(suite, track, scene)
@@ -51,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     """Command line (module doc)."""
     import torch
 
-    from simbench.detectors.antipodal import AntipodalDetector
     from simbench.api.detector import Observation
+    from simbench.detectors.antipodal import AntipodalDetector
     from simbench.detectors.monodepth.detector import MonoDepthDetector
 
     ap = argparse.ArgumentParser(prog="python -m experiments.monodepth_measure", description=__doc__.split("\n")[0])

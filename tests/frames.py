@@ -13,10 +13,10 @@ import functools
 import numpy as np
 
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from simbench.world.suite import load_suite
 from simbench.api.detector import Observation
-from simbench.harness.episode import SceneRuntime, first_observation
 from simbench.api.grasps import GraspSet
+from simbench.harness.episode import SceneRuntime, first_observation
+from simbench.world.suite import load_suite
 
 
 @functools.lru_cache(maxsize=4)

@@ -13,9 +13,9 @@ from pathlib import Path
 import pandas as pd
 
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from simbench.world.suite import load_suite
 from simbench.runtime.progress import Progress
 from simbench.runtime.run import RunConfig, RunOptions, RunResult, run_benchmark
+from simbench.world.suite import load_suite
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 TINY_SUITE = """

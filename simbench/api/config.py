@@ -107,7 +107,7 @@ def _coerce(tp: Any, value: Any) -> Any:
         if isinstance(value, (str, Path)):
             return Path(value)
         raise TypeError
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         raise TypeError

@@ -242,7 +242,7 @@ class GraspSet:
             return self
         finite = np.isfinite(a)
         if not finite.all():
-            row, more = _first_rows(~finite.all(axis=1))
+            row, more = _first_rows(np.asarray(~finite.all(axis=1)))
             col = int(np.flatnonzero(~finite[row])[0])
             raise InvalidGraspError(
                 f"grasp row {row}: non-finite {COLUMN_NAMES[col]} = {a[row, col]}{more}")

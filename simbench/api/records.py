@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass, fields
 from enum import StrEnum
 
-
 __all__ = [
     "EndReason",
     "Outcome",

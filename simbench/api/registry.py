@@ -25,11 +25,11 @@ from __future__ import annotations
 
 import ast
 import dataclasses
-from dataclasses import dataclass
 import importlib
 import os
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any, TypeVar
 

@@ -20,9 +20,9 @@ def _usage(message: str) -> int:
 
 def cmd_dataset_generate(args: argparse.Namespace) -> int:
     """Generate (or resume) a grasp dataset: settled scenes, labels, rendered views."""
-    from simbench.world.suite import load_suite
     from simbench.dataset.generate import GenerateConfig, generate
     from simbench.dataset.labels import LabelParams
+    from simbench.world.suite import load_suite
 
     suite = load_suite(args.suite)
     tracks = tuple(suite.tracks) if args.track == "all" else (suite.track(args.track).name,)
@@ -49,10 +49,10 @@ def cmd_dataset_generate(args: argparse.Namespace) -> int:
 
 def cmd_eval_ap(args: argparse.Namespace) -> int:
     """GraspNet AP of detectors on a dataset split, printed in the layout of GA-Grasp Table 1."""
-    from simbench.evaluation.ap import evaluate_dataset, format_table
-    from simbench.api.registry import UnknownDetectorError, split_specs
     from simbench.api.config import DetectorConfigError
+    from simbench.api.registry import UnknownDetectorError, split_specs
     from simbench.api.weights import MissingWeightsError
+    from simbench.evaluation.ap import evaluate_dataset, format_table
 
     root = Path(args.data)
     if not (root / "meta.json").is_file():

@@ -62,8 +62,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Table 4 from saved runs (several side by side)."""
-    from simbench.evaluation.tables import read_attempts, read_episodes
     from simbench.evaluation.report import PRIVILEGED_LABEL, render_comparison, render_report
+    from simbench.evaluation.tables import read_attempts, read_episodes
 
     runs, privileged = {}, {}
     for d in args.runs:
@@ -135,8 +135,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(bench_depth(args.suite, scenes=args.scenes or 7))
         return 0
     if args.what == "detect":
-        from simbench.bench.frames import bench_detect
         from simbench.api.registry import split_specs
+        from simbench.bench.frames import bench_detect
 
         print(bench_detect(args.suite, split_specs(args.detector), scenes=args.scenes or 3,
                            repeats=args.repeats or 3))

@@ -15,7 +15,6 @@ __all__ = ["cmd_run"]
 
 def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
     """The run configuration from the flags; with --resume, the manifest fills the rest."""
-    from simbench.world.suite import load_suite
     from simbench.runtime.run import (
         MANIFEST,
         ConfigMismatchError,
@@ -23,6 +22,7 @@ def _run_config(args: argparse.Namespace, out: Path | None):  # -> RunConfig
         config_from_manifest,
         load_manifest,
     )
+    from simbench.world.suite import load_suite
 
     base = None
     if args.resume:
@@ -61,7 +61,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     from simbench.api.config import DetectorConfigError
     from simbench.api.registry import UnknownDetectorError
     from simbench.runtime.progress import make_progress
-    from simbench.runtime.store import StoreError
     from simbench.runtime.run import (
         ConfigMismatchError,
         RunOptions,
@@ -70,6 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         run_benchmark,
     )
     from simbench.runtime.scheduler import RunError, ray_available
+    from simbench.runtime.store import StoreError
 
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():

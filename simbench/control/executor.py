@@ -42,8 +42,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from simbench.control.divergence import divergence, divergence_warnings
+from simbench.api.grasps import pose_matrix
 from simbench.control.contacts import ContactClassifier, Hit
+from simbench.control.divergence import divergence, divergence_warnings
 from simbench.control.gripper import CloseConfig, Gripper
 from simbench.control.ik import (
     PANDA_MAX_JOINT_SPEED,
@@ -58,7 +59,6 @@ from simbench.control.motion import (
     min_jerk,
     translate_then_rotate,
 )
-from simbench.api.grasps import pose_matrix
 from simbench.world import robot
 
 

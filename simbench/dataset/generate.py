@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from simbench.api.grasps import pose_matrix
 from simbench.dataset.labels import LabelParams
 from simbench.dataset.storage import (
     FORMAT_VERSION,
@@ -37,7 +38,6 @@ from simbench.dataset.storage import (
     view_path,
     write_view,
 )
-from simbench.api.grasps import pose_matrix
 
 __all__ = ["GenerateConfig", "default_split", "generate"]
 
@@ -105,13 +105,13 @@ def _scene_task(suite_path: str, track: str, scene: int, cfg: GenerateConfig, ou
     import mujoco
 
     import simbench  # noqa: F401 - sets MUJOCO_GL before mujoco loads
-    from simbench.world.suite import load_suite, stable_seed
     from simbench.dataset.protocol import mesh_key
     from simbench.dataset.scene_labels import in_view, scene_labels
     from simbench.dataset.views import ViewRenderer, sample_view_poses
-    from simbench.sensing.depth_noise import DepthNoise
     from simbench.geometry.pointcloud import normals_from_depth
+    from simbench.sensing.depth_noise import DepthNoise
     from simbench.world.scene import build_scene
+    from simbench.world.suite import load_suite, stable_seed
     from simbench.world.trial import start_trial
 
     root = Path(out)

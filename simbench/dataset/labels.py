@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from simbench.api.grasps import GRASP_COLUMNS
 from simbench.dataset.force_closure import (
     LineProfile,
     contacts,
@@ -47,9 +48,8 @@ from simbench.dataset.protocol import (
     mesh_key,
 )
 from simbench.dataset.raycast import PreparedMesh, prepare_mesh
-from simbench.geometry.antipodal import grasp_rotations
-from simbench.api.grasps import GRASP_COLUMNS
 from simbench.files import atomic_path
+from simbench.geometry.antipodal import grasp_rotations
 
 __all__ = ["LabelParams", "ObjectLabels", "fibonacci_sphere", "grasp_points", "label_object",
            "label_rows", "load_or_label"]

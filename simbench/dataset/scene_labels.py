@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from simbench.api.grasps import GRASP_COLUMNS, pose_matrix
 from simbench.dataset.labels import LabelParams, label_rows, load_or_label
 from simbench.dataset.protocol import SceneGeometry
-from simbench.api.grasps import GRASP_COLUMNS, pose_matrix
 
 __all__ = ["in_view", "rows_to_poses", "scene_labels"]
 

@@ -47,24 +47,24 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from simbench.api.config import option, resolve_config
+from simbench.api.detector import Detector, Observation
+from simbench.api.grasps import GraspSet
+from simbench.api.registry import register
 from simbench.geometry.antipodal import (
     approach_directions,
     grasp_nms,
     grasp_rotations,
     to_camera_graspset,
 )
-from simbench.api.config import option, resolve_config
-from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
-from simbench.api.grasps import GraspSet
-from simbench.geometry.pointcloud import estimate_table_height, pixels_to_points, voxel_downsample
-from simbench.geometry.pointcloud import normals_at_pixels as pixel_normals
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     GripperGeometry,
     collision_free,
     lowest_fingertip_z,
 )
+from simbench.geometry.pointcloud import estimate_table_height, pixels_to_points, voxel_downsample
+from simbench.geometry.pointcloud import normals_at_pixels as pixel_normals
 
 __all__ = ["AntipodalConfig", "AntipodalDetector", "pixel_normals"]
 

@@ -32,13 +32,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from simbench.api.grasps import GraspSet
 from simbench.dataset.force_closure import force_closure_mu
 from simbench.dataset.protocol import AP_GEOMETRY, SceneGeometry
 from simbench.dataset.scene_labels import rows_to_poses
 from simbench.dataset.storage import read_view, scene_dir, view_labels, view_path
 from simbench.geometry.antipodal import rotation_angle
 from simbench.geometry.pointcloud import pixels_to_points
-from simbench.api.grasps import GraspSet
 
 __all__ = ["AP_MUS", "TrackAP", "evaluate_dataset", "evaluate_grasps", "format_table", "taken_grasps",
            "precision_curve", "random_grasps"]
@@ -178,7 +178,7 @@ def _scene_geometry(suite: Any, track: str, scene: int, root: Path) -> tuple[Sce
     meta = json.loads((sdir / "scene.json").read_text())
     assets = scene_assets(suite, track, scene)
     poses = np.array([o["pose"] for o in meta["objects"]])
-    meshes = [(a.visual.vertices, a.visual.faces) for a in assets]
+    meshes = [(np.asarray(a.visual.vertices, dtype=np.float64), np.asarray(a.visual.faces)) for a in assets]
     geo = SceneGeometry.build(meshes, poses, np.arange(len(assets)), meta["table_height"])
     return geo, meta, assets
 
@@ -232,16 +232,18 @@ def evaluate_dataset(detector: str, root: Path, split: str = "test", tracks: tup
                 t0 = time.perf_counter()
                 seed = int(stable_seed(suite.name, track, scene, v, "detector").generate_state(1)[0])
                 if detector == "labels":
+                    assert labels is not None
                     grasps = view_labels(labels, view)
                 elif detector == "random":
                     grasps = random_grasps(view["depth"], view["K"], np.random.default_rng(seed))
                 else:
                     from simbench.harness.detector_call import call_detector
 
+                    assert det is not None
                     det.reset(seed)
                     obs = _observation(view, smeta, assets, bool(getattr(det, "needs_privileged", False)))
                     call = call_detector(det, obs, detect_timeout)
-                    grasps = call.grasps if not call.error else GraspSet.empty()
+                    grasps = call.grasps if call.grasps is not None and not call.error else GraspSet.empty()
                     res.errors += int(bool(call.error))
                 res.detect_s += time.perf_counter() - t0
                 success, stats = evaluate_grasps(geo, grasps, view["world_T_cam"], top_k, per_object,

@@ -19,8 +19,8 @@ import math
 
 import pandas as pd
 
-from simbench.evaluation.metrics import TRACK_ORDER, counted_attempts, wilson_interval
 from simbench.api.records import HARNESS_OUTCOMES, OUTCOMES
+from simbench.evaluation.metrics import TRACK_ORDER, counted_attempts, wilson_interval
 
 __all__ = ["outcome_table", "material_table", "hit_table", "EXECUTED_OUTCOMES"]
 

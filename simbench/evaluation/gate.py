@@ -138,7 +138,7 @@ def write_baseline(run_dirs: Path | list[Path], out_file: Path) -> dict[str, Any
     """
     dirs = [Path(run_dirs)] if isinstance(run_dirs, (str, Path)) else [Path(d) for d in run_dirs]
     pooled: dict[str, dict[str, int]] = {}
-    infos = []
+    infos: list[tuple[Path, dict[str, Any]]] = []
     for d in dirs:
         att, eps, manifest = _load_run(d)
         failed = manifest.get("status", {}).get("episodes_failed", [])

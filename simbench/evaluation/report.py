@@ -29,9 +29,9 @@ from html import escape as _esc
 
 import pandas as pd
 
+from simbench.api.records import OUTCOMES
 from simbench.evaluation.breakdown import hit_table, material_table, outcome_table
 from simbench.evaluation.metrics import TOTAL, scene_table
-from simbench.api.records import OUTCOMES
 
 __all__ = ["FORMATS", "TRACK_TITLES", "PRIVILEGED_LABEL", "render_report", "render_comparison",
            "format_pct"]

@@ -29,19 +29,19 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from simbench.world.suite import Suite
+from simbench.api.detector import Detector, Observation, Privileged
+from simbench.api.grasps import GraspSet, flip_about_approach, grasp_to_tcp, pose_matrix
+from simbench.api.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.control.executor import ExecutorConfig, PickPlaceExecutor, SimulationError
 from simbench.control.ik import IKResult
 from simbench.harness.detector_call import call_detector
-from simbench.api.detector import Detector, Observation, Privileged
-from simbench.api.grasps import GraspSet, flip_about_approach, grasp_to_tcp, pose_matrix
 from simbench.harness.judge import in_bin, judge_attempt, out_of_workspace
-from simbench.api.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.sensing.camera import RGBDCamera, RGBDFrame
 from simbench.sensing.depth_noise import DepthNoise
 from simbench.world import robot
 from simbench.world.materials import pad_friction
 from simbench.world.scene import SceneModel, build_scene
+from simbench.world.suite import Suite
 from simbench.world.trial import start_trial
 
 MAX_CANDIDATES = 20  # reachability-checked grasps per attempt, in score order
@@ -59,7 +59,7 @@ class SceneRuntime:
     executor: PickPlaceExecutor
 
     @classmethod
-    def build(cls, suite: Suite, track: str, scene: int) -> "SceneRuntime":
+    def build(cls, suite: Suite, track: str, scene: int) -> SceneRuntime:
         sm = build_scene(suite, track, scene)
         data = mujoco.MjData(sm.model)
         camera = RGBDCamera(sm.model, sm.info.geom_object, camera=robot.WRIST_CAMERA,

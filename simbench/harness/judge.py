@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simbench.world.suite import BinConfig, WorkspaceConfig
 from simbench.control.executor import ExecutionResult
+from simbench.world.suite import BinConfig, WorkspaceConfig
 
 
 @dataclass(frozen=True)

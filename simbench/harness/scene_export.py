@@ -17,8 +17,8 @@ import cv2
 import mujoco
 import numpy as np
 
-from simbench.world.suite import load_suite
 from simbench.harness.episode import SceneRuntime, first_observation
+from simbench.world.suite import load_suite
 
 
 def render_overview(model: mujoco.MjModel, data: mujoco.MjData, width: int = 640, height: int = 480) -> np.ndarray:

@@ -26,8 +26,8 @@ import mujoco
 import numpy as np
 
 from simbench.api.records import AttemptRecord, EpisodeRecord
-from simbench.world import robot
 from simbench.files import atomic_path
+from simbench.world import robot
 
 __all__ = ["EpisodeVideo", "VideoOptions", "video_path"]
 

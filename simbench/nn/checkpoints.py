@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+
 from simbench.files import atomic_path
 
 __all__ = ["atomic_save", "read_log", "write_log"]

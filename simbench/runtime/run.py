@@ -33,20 +33,20 @@ from typing import Any
 
 import pandas as pd
 
-from simbench.world.suite import Suite, parse_suite
 from simbench.api.weights import weights_digest
-from simbench.runtime.progress import PlainProgress, Progress
-from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.evaluation.report import PRIVILEGED_LABEL, render_report
+from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
+from simbench.files import atomic_path, atomic_write
+from simbench.runtime.progress import PlainProgress, Progress
+from simbench.runtime.scheduler import RunCallbacks, RunStats, run_episodes
 from simbench.runtime.store import (
     EpisodeKey,
     FailedEpisode,
     ResultsStore,
     StoredEpisode,
 )
-from simbench.runtime.scheduler import RunCallbacks, RunStats, run_episodes
 from simbench.runtime.worker import EpisodeResult, WorkerSpec
-from simbench.files import atomic_path, atomic_write
+from simbench.world.suite import Suite, parse_suite
 
 __all__ = [
     "ConfigMismatchError",

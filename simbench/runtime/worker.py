@@ -30,10 +30,9 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-
-from simbench.world.suite import Suite
 from simbench.api.records import AttemptRecord, EpisodeRecord
 from simbench.runtime.store import EpisodeKey
+from simbench.world.suite import Suite
 
 __all__ = ["EpisodeResult", "EpisodeWorker", "WorkerSpec", "thread_env", "worker_main"]
 

@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from simbench.api.materials import MATERIAL_KINDS
 from simbench.sensing.camera import RGBDFrame
 from simbench.sensing.noise_common import child_rngs
 from simbench.sensing.noise_opaque import D435Params, apply_d435
 from simbench.sensing.noise_specular import SpecularParams, specular_holes
 from simbench.sensing.noise_transparent import TransparentParams, transparent_depth
-from simbench.api.materials import MATERIAL_KINDS
 
 __all__ = ["MATERIAL_KINDS", "MODELS", "DepthNoise", "DepthNoiseConfig"]
 

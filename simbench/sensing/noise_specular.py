@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.sensing.noise_common import mask_bbox, params_from_dict, smooth_uniform
 from simbench.geometry.pointcloud import depth_to_points, normals_from_depth
+from simbench.sensing.noise_common import mask_bbox, params_from_dict, smooth_uniform
 
 __all__ = ["SpecularParams", "specular_angle_deg", "specular_holes"]
 

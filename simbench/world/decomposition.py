@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import trimesh
+
 from simbench.files import atomic_path
 
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from simbench.world.suite import WorkspaceConfig
 from simbench.world import robot
 from simbench.world.scene import SceneModel
+from simbench.world.suite import WorkspaceConfig
 
 SETTLE_CHUNK_S = 0.05  # check rest every 50 ms of simulated time
 MIN_SETTLE_S = 0.3  # objects must be watched long enough to be sure they stopped

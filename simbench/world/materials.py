@@ -49,7 +49,6 @@ import numpy as np
 
 from simbench.api.materials import MATERIAL_KINDS
 
-
 # MuJoCo's defaults for the two secondary friction coefficients (torsional in metres,
 # rolling); condim=4 uses the torsional one, which lets a pinch grasp resist spinning.
 TORSIONAL_FRICTION = 0.005

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from simbench.world.suite import Suite, TrackConfig, stable_seed
 from simbench.world import robot
 from simbench.world.objects import FAMILIES, ObjectAsset, add_object_to_spec, make_object
+from simbench.world.suite import Suite, TrackConfig, stable_seed
 
 # Parking area for objects that are not in play (picked into the bin and removed, or lost):
 # on the floor behind the robot, far from the arm's reach and the camera's view.

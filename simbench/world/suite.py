@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from simbench.api.materials import MATERIAL_KINDS
 
 SUITES_DIR = Path(__file__).resolve().parents[2] / "scenes"

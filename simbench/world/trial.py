@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from simbench.world.suite import Suite, stable_seed
 from simbench.world.layout import LayoutResult, settle
 from simbench.world.scene import SceneModel
+from simbench.world.suite import Suite, stable_seed
 
 
 @dataclass(frozen=True)

@@ -1,18 +1,17 @@
 """A box at a known pose, seen by the real wrist camera: a grasp built in the camera frame
 from its pixels lands on the box through world_T_cam and the TCP conversion, and executes."""
 
-import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-
 import mujoco
 import numpy as np
 
-from simbench.control.executor import PickPlaceExecutor
+import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.api.grasps import GraspSet, grasp_to_tcp
+from simbench.control.executor import PickPlaceExecutor
 from simbench.harness.judge import in_bin, judge_attempt
-from simbench.world.suite import BinConfig
 from simbench.sensing.camera import RGBDCamera
 from simbench.world import robot
 from simbench.world.layout import reset_robot
+from simbench.world.suite import BinConfig
 
 BOX_CENTRE = np.array([0.56, -0.04, 0.04])  # on the table (z = 0), 8 cm tall
 BOX_HALF = np.array([0.025, 0.03, 0.04])

@@ -1,8 +1,6 @@
 """End to end through the CLI: a short run writes the run directory and Table 4; bad detectors
 are recorded, not fatal; user errors are one line with exit code 2."""
 
-import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-
 import json
 import sys
 from pathlib import Path
@@ -11,9 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from simbench.cli import main
+import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.api.detector import Detector
 from simbench.api.grasps import GraspSet
+from simbench.cli import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 TINY_SUITE = """

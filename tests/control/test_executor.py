@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from simbench.world.suite import BinConfig
+from simbench.api.grasps import pose_matrix
+from simbench.control.contacts import Hit
 from simbench.control.executor import (
     ExecutionResult,
     PickPlaceExecutor,
@@ -24,10 +25,9 @@ from simbench.control.motion import (
     SpeedLimits,
     translate_then_rotate,
 )
-from simbench.api.grasps import pose_matrix
-from simbench.control.contacts import Hit
 from simbench.harness.judge import in_bin, judge_attempt
 from simbench.world import robot
+from simbench.world.suite import BinConfig
 
 BIN = BinConfig()  # centre (0.40, 0.42), inner 0.26 x 0.22 m, walls 0.10 m
 BOX, CYL = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER

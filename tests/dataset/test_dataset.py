@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import simbench  # noqa: F401 - MUJOCO_GL before mujoco
+from simbench.api.grasps import GraspSet
 from simbench.dataset.generate import GenerateConfig, default_split, generate
 from simbench.dataset.labels import LabelParams, label_object, label_rows
 from simbench.dataset.storage import read_view, scene_dir, view_labels, view_path
-from simbench.api.grasps import GraspSet
 
 TINY = LabelParams(voxel=0.025, n_views=12, n_angles=6)
 CFG = GenerateConfig(tracks=("general",), scenes=(101,), views=2, width=160, height=120, params=TINY)

@@ -11,10 +11,9 @@ import pytest
 import trimesh
 
 from simbench.api import get_detector
-from simbench.detectors.antipodal import AntipodalDetector
-from simbench.geometry.pointcloud import estimate_table_height
 from simbench.api.detector import Observation
 from simbench.api.grasps import grasp_to_tcp
+from simbench.detectors.antipodal import AntipodalDetector
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     collision_free,
@@ -22,6 +21,7 @@ from simbench.geometry.gripper import (
     gripper_boxes,
     points_between_fingers,
 )
+from simbench.geometry.pointcloud import estimate_table_height
 
 H, W = 480, 640
 K = np.array([[615.0, 0.0, (W - 1) / 2], [0.0, 615.0, (H - 1) / 2], [0.0, 0.0, 1.0]])

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from frames import fraction_on_objects, rendered_frame
+
 from simbench.api import get_detector
 from simbench.api.weights import MissingWeightsError, policy_path
 

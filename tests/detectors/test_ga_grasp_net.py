@@ -7,10 +7,6 @@ import time
 import pytest
 import torch
 
-from simbench.detectors.ga_grasp.net import (
-    GAGraspConfig,
-    GAGraspNet,
-)
 from simbench.detectors.ga_grasp.head import (
     CylinderGroup,
     decode_grasps,
@@ -18,6 +14,10 @@ from simbench.detectors.ga_grasp.head import (
     viewpoint_to_matrix,
 )
 from simbench.detectors.ga_grasp.losses import ga_grasp_loss
+from simbench.detectors.ga_grasp.net import (
+    GAGraspConfig,
+    GAGraspNet,
+)
 from simbench.nn.sparse_tensor import voxelize
 
 V, M, A, D = 60, 64, 12, 4

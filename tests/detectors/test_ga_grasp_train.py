@@ -13,11 +13,11 @@ import torch
 from simbench.cli import main
 from simbench.dataset.storage import read_view, view_labels
 from simbench.detectors.ga_grasp.data import GraspViewDataset, collate
-from simbench.detectors.ga_grasp.net import GAGraspConfig
 from simbench.detectors.ga_grasp.losses import ga_grasp_loss
+from simbench.detectors.ga_grasp.net import GAGraspConfig
 from simbench.detectors.ga_grasp.targets import SeedTargeter, build_example, spread_to_views
-from simbench.nn.grasp_bins import bin_labels, fibonacci_views, viewpoint_to_matrix
 from simbench.detectors.ga_grasp.train import view_pool
+from simbench.nn.grasp_bins import bin_labels, fibonacci_views, viewpoint_to_matrix
 from simbench.nn.training import batch_indices
 
 # Coarse labels keep generation at ~2 s on one core (docs/dataset.md: defaults cost minutes).

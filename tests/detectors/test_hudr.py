@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from frames import fraction_on_objects, rendered_frame
+
 from simbench.api import get_detector
 from simbench.api.detector import Observation
 from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane

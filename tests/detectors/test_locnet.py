@@ -14,7 +14,6 @@ import pytest
 import torch
 from test_antipodal import BOX, K, camera_pose, placed, pose, render_depth
 
-from simbench.geometry.gripper import collision_free, points_between_fingers
 from simbench.detectors.locnet.search import SearchParams, feasible_grasp_search, heatmap_peaks
 from simbench.detectors.locnet.targets import (
     block_normals,
@@ -27,6 +26,7 @@ from simbench.detectors.locnet.targets import (
     network_input,
     visible_labels,
 )
+from simbench.geometry.gripper import collision_free, points_between_fingers
 
 
 def _row(score: float, R: np.ndarray, t: tuple[float, float, float]) -> list[float]:

@@ -8,18 +8,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from frames import fraction_on_objects, rendered_frame
 
-from simbench.cli import main
 from simbench.api import get_detector
 from simbench.api.detector import Observation
+from simbench.api.weights import policy_path
+from simbench.cli import main
 from simbench.detectors.monodepth.evaluate import main as evaluate_main
 from simbench.detectors.monodepth.geometry import block_mean_depth, plane_prior, scale_intrinsics
 from simbench.detectors.monodepth.losses import depth_loss
 from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig, normalise_inputs
 from simbench.detectors.monodepth.predict import load_depth_model, predict_depth
 from simbench.detectors.monodepth.train import train_step
-from simbench.api.weights import policy_path
-from frames import fraction_on_objects, rendered_frame
 
 # Coarse labels and 160x120 views keep generation at a few seconds (as tests/test_ga_grasp_train.py).
 GEN = ["dataset", "generate", "--scenes", "1", "--views", "2", "--width", "160", "--height", "120",

@@ -13,8 +13,8 @@ import trimesh
 
 from simbench.api import get_detector
 from simbench.api.detector import Observation, Privileged
-from simbench.detectors.oracle.detector import OracleDetector
 from simbench.api.grasps import grasp_to_tcp
+from simbench.detectors.oracle.detector import OracleDetector
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free
 
 H, W = 48, 64   # the oracle does not read images; small ones keep the test light

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import torch
 
-from simbench.dataset.storage import atomic_json, write_view
 from simbench.api.grasps import GraspSet
+from simbench.dataset.storage import atomic_json, write_view
 from simbench.detectors.planar.crops import centre_crop, depth_input, inpaint_depth
 from simbench.detectors.planar.data import PlanarViewDataset
 from simbench.detectors.planar.decode import decode_maps

@@ -10,6 +10,10 @@ import pytest
 import trimesh
 
 import simbench  # noqa: F401
+from simbench.api.grasps import GraspSet
+from simbench.dataset.generate import GenerateConfig, generate
+from simbench.dataset.labels import LabelParams
+from simbench.dataset.protocol import SceneGeometry
 from simbench.evaluation.ap import (
     evaluate_dataset,
     evaluate_grasps,
@@ -17,10 +21,6 @@ from simbench.evaluation.ap import (
     precision_curve,
     select_grasps,
 )
-from simbench.dataset.generate import GenerateConfig, generate
-from simbench.dataset.labels import LabelParams
-from simbench.dataset.protocol import SceneGeometry
-from simbench.api.grasps import GraspSet
 
 TINY = LabelParams(voxel=0.025, n_views=12, n_angles=6)
 

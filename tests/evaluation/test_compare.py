@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from simbench.api.records import AttemptRecord, EpisodeRecord
 from simbench.cli import main
 from simbench.evaluation.compare import CompareError, compare_runs, mcnemar_exact, pair_runs, paired_bootstrap
-from simbench.api.records import AttemptRecord, EpisodeRecord
 from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 
 SUITE = {"name": "ci", "tracks": {"general": {"objects": [4, 6]}, "transparent": {"objects": [4]}}}

@@ -21,9 +21,11 @@ import pytest
 from runner_helpers import run, tiny_config, write_suite
 from scipy.stats import binom, hypergeom
 
+from simbench.api.detector import Detector
+from simbench.api.grasps import GraspSet
+from simbench.api.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.cli import main
 from simbench.detectors.antipodal import AntipodalDetector
-from simbench.api.detector import Detector
 from simbench.evaluation.gate import (
     GateError,
     attempts_rate_drop_test,
@@ -32,9 +34,7 @@ from simbench.evaluation.gate import (
     track_counts,
     write_baseline,
 )
-from simbench.api.grasps import GraspSet
 from simbench.evaluation.metrics import one_sided_drop_test
-from simbench.api.records import AttemptRecord, EpisodeRecord, is_counted
 from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from simbench.api.records import ATTEMPT_SCHEMA, EPISODE_SCHEMA, OUTCOMES, AttemptRecord, EpisodeRecord
 from simbench.evaluation.breakdown import hit_table, material_table, outcome_table
 from simbench.evaluation.metrics import (
     cluster_bootstrap_interval,
@@ -22,9 +23,8 @@ from simbench.evaluation.metrics import (
     track_totals,
     wilson_interval,
 )
-from simbench.api.records import ATTEMPT_SCHEMA, EPISODE_SCHEMA, OUTCOMES, AttemptRecord, EpisodeRecord
-from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 from simbench.evaluation.report import render_comparison, render_report
+from simbench.evaluation.tables import attempts_frame, episodes_frame, read_attempts, read_episodes, write_parquet
 
 # GA-Grasp (docs/references.md), Table 4: (objects, attempts) per scene; successes = objects (all cleared).
 PAPER = {

@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 from runner_helpers import run, tables, tiny_config, write_suite
 
-from simbench.world.suite import parse_suite
 from simbench.api.detector import Detector
 from simbench.api.grasps import GraspSet
+from simbench.world.suite import parse_suite
 from simbench.world.trial import trial_seeds
 
 FOUR_ATTEMPTS = """
@@ -108,8 +108,8 @@ class DivergingDetector(Detector):
 def _install_physics_faults() -> None:
     if _FAULT.get("installed"):
         return
-    from simbench.harness import episode
     from simbench.control.executor import PickPlaceExecutor
+    from simbench.harness import episode
 
     physics, observe = PickPlaceExecutor._physics, episode.observe
 

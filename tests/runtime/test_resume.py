@@ -22,8 +22,8 @@ from runner_helpers import (
     write_suite,
 )
 
-from simbench.cli import main
 from simbench.api.records import AttemptRecord, EpisodeRecord
+from simbench.cli import main
 from simbench.runtime.store import (
     STORE_NAME,
     ResultsStore,

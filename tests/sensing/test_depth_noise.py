@@ -5,7 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from test_sensing import CAM_POS, KINDS, OBJECTS, build_scene
 
+from simbench.geometry.pointcloud import transform_points
 from simbench.sensing import (
     D435Params,
     DepthNoise,
@@ -19,9 +21,6 @@ from simbench.sensing import (
 from simbench.sensing.depth_stats import interior_mask
 from simbench.sensing.noise_opaque import apply_d435, stereo_shadow_mask
 from simbench.sensing.noise_transparent import transparent_depth
-from simbench.geometry.pointcloud import transform_points
-
-from test_sensing import CAM_POS, KINDS, OBJECTS, build_scene
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,15 @@
 """The assembled world: scenes settle, trials are deterministic, `simbench scene` writes its files."""
 
-import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-
 import mujoco
 import numpy as np
 import pytest
 
+import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.cli import main
-from simbench.world.suite import SuiteError, load_suite, parse_suite
 from simbench.harness.episode import SceneRuntime, _State, observe
 from simbench.world.layout import max_penetration, object_positions, object_speeds
 from simbench.world.scene import build_scene, scene_assets
+from simbench.world.suite import SuiteError, load_suite, parse_suite
 from simbench.world.trial import start_trial
 
 

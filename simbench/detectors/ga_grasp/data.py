@@ -18,9 +18,9 @@ from torch.utils.data import Dataset
 
 from simbench.dataset.storage import list_views, read_view, view_labels
 from simbench.detectors.ga_grasp.net import GAGraspConfig
-from simbench.nn.sparse_tensor import SparseTensor
 from simbench.detectors.ga_grasp.targets import MODALITIES, build_example
 from simbench.nn.grasp_bins import LabelBins
+from simbench.nn.sparse_tensor import SparseTensor
 
 __all__ = ["GraspViewDataset", "collate"]
 

@@ -50,20 +50,20 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from simbench.geometry.antipodal import grasp_nms
+from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
-from simbench.nn.threads import torch_threads
 from simbench.api.grasps import GraspSet
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, enclosing_widths
-from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
+from simbench.api.registry import register
+from simbench.api.weights import policy_path
 from simbench.detectors.ga_grasp.head import decode_grasps
+from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
-from simbench.api.config import option, resolve_config
-from simbench.api.weights import policy_path
+from simbench.geometry.antipodal import grasp_nms
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
-from simbench.geometry.pointcloud import estimate_table_height, depth_to_valid_points
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, enclosing_widths
+from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
+from simbench.nn.threads import torch_threads
 
 __all__ = ["GAGraspDetector", "GAGraspDetectorConfig", "load_model"]
 

@@ -42,7 +42,6 @@ In-plane angles ``θ_a = a·π/A``, depths ``d_k = 0.01·(k + 1)`` m (GraspNet).
 
 from __future__ import annotations
 
-
 import torch
 from torch import nn
 

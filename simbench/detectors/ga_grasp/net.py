@@ -65,6 +65,7 @@ import torch
 from torch import nn
 
 from simbench.detectors.ga_grasp.head import GraspHead
+from simbench.nn.sampling import farthest_point_sampling
 from simbench.nn.sparse_conv import (
     SparseBatchNorm,
     SparseConv3d,
@@ -72,7 +73,6 @@ from simbench.nn.sparse_conv import (
     SparseLinear,
     SparseReLU,
 )
-from simbench.nn.sampling import farthest_point_sampling
 from simbench.nn.sparse_tensor import SparseTensor, coord_hash
 
 __all__ = [

@@ -41,13 +41,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from simbench.nn.checkpoints import atomic_save, read_log, write_log
 from simbench.detectors.ga_grasp.data import GraspViewDataset, collate
-from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.losses import LossWeights, ga_grasp_loss
+from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
+from simbench.detectors.ga_grasp.targets import MODALITIES, SeedTargeter
+from simbench.nn.checkpoints import atomic_save, read_log, write_log
 from simbench.nn.sparse_tensor import SparseTensor
 from simbench.nn.training import batch_indices, cosine_lr, resolve_device
-from simbench.detectors.ga_grasp.targets import MODALITIES, SeedTargeter
 
 __all__ = [
     "LOG_FIELDS",

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry
 from simbench.detectors.hudr.grasp_from_plane import PlaneGrasp
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry
 
 __all__ = ["Candidates", "plane_candidates"]
 

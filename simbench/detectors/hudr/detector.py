@@ -29,18 +29,18 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
 from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
 from simbench.api.grasps import GraspSet
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, collision_free
+from simbench.api.registry import register
 from simbench.detectors.hudr.candidates import Candidates, plane_candidates
 from simbench.detectors.hudr.glass import glass_columns
 from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
 from simbench.detectors.hudr.planes import consistent_cluster, dbscan
-from simbench.geometry.pointcloud import voxel_downsample
 from simbench.detectors.hudr.segmentation import Segmentation, SegmenterConfig, segment
+from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, collision_free
+from simbench.geometry.pointcloud import voxel_downsample
 
 __all__ = ["HUDRConfig", "HUDRDetector"]
 

@@ -16,8 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from simbench.dataset.storage import read_view, view_labels
-from simbench.dataset.storage import list_views
+from simbench.dataset.storage import list_views, read_view, view_labels
 from simbench.detectors.locnet.targets import SCALE, ViewTargets, build_targets, multi_hot
 
 __all__ = ["LocNetViews", "make_batch"]

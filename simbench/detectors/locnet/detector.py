@@ -24,13 +24,13 @@ import torch
 
 from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
-from simbench.nn.threads import torch_threads
 from simbench.api.grasps import GraspSet
+from simbench.api.registry import register
+from simbench.api.weights import policy_path
 from simbench.detectors.locnet.net import LocNet, LocNetConfig
 from simbench.detectors.locnet.search import SearchParams, feasible_grasp_search
 from simbench.detectors.locnet.targets import network_input
-from simbench.api.weights import policy_path
+from simbench.nn.threads import torch_threads
 
 __all__ = ["LocNetDetector", "LocNetDetectorConfig", "load_locnet"]
 

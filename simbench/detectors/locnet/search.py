@@ -43,11 +43,11 @@ from numpy.typing import NDArray
 from scipy.ndimage import maximum_filter
 from scipy.spatial import cKDTree
 
-from simbench.geometry.pointcloud import estimate_table_height, pixels_to_points, voxel_downsample
-from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
 from simbench.api.grasps import GraspSet
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, points_between_fingers
 from simbench.detectors.locnet.targets import class_rotations
+from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, points_between_fingers
+from simbench.geometry.pointcloud import estimate_table_height, pixels_to_points, voxel_downsample
 
 __all__ = ["SearchParams", "feasible_grasp_search", "gripper_points", "heatmap_peaks",
            "observed_cloud"]

@@ -40,11 +40,11 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import batch_indices, cosine_lr, resolve_device
 from simbench.detectors.locnet.data import LocNetViews, make_batch
 from simbench.detectors.locnet.net import LocNet, LocNetConfig
 from simbench.detectors.locnet.targets import class_kernel
+from simbench.nn.checkpoints import atomic_save, read_log, write_log
+from simbench.nn.training import batch_indices, cosine_lr, resolve_device
 
 __all__ = ["LOG_FIELDS", "TrainResult", "locnet_loss", "train"]
 

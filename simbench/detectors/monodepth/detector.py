@@ -23,18 +23,18 @@ from pathlib import Path
 from typing import Any
 
 from simbench.api.config import option, resolve_config
-from simbench.detectors.antipodal import AntipodalConfig, AntipodalDetector
 from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
-from simbench.nn.threads import torch_threads
 from simbench.api.grasps import GraspSet
+from simbench.api.registry import register
+from simbench.api.weights import policy_path
+from simbench.detectors.antipodal import AntipodalConfig, AntipodalDetector
 from simbench.detectors.monodepth.predict import (
     DEFAULT_TAU_M,
     DepthPrediction,
     load_depth_model,
     predict_depth,
 )
-from simbench.api.weights import policy_path
+from simbench.nn.threads import torch_threads
 
 __all__ = ["MonoDepthConfig", "MonoDepthDetector"]
 

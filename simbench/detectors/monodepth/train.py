@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import cosine_lr
 from simbench.detectors.monodepth.data import CropSampler, load_train_view, split_views
 from simbench.detectors.monodepth.losses import depth_loss
 from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig
 from simbench.detectors.monodepth.predict import MODEL_FORMAT
+from simbench.nn.checkpoints import atomic_save, read_log, write_log
+from simbench.nn.training import cosine_lr
 
 __all__ = ["LOG_FIELDS", "TrainResult", "cosine_lr", "train", "train_step"]
 

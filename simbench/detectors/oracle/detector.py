@@ -38,16 +38,16 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from simbench.api.config import option, resolve_config
+from simbench.api.detector import Detector, Observation
+from simbench.api.grasps import GraspSet
+from simbench.api.registry import register
+from simbench.detectors.oracle.surface import WorldMesh, line_grid_hits, world_mesh
 from simbench.geometry.antipodal import (
     approach_directions,
     grasp_rotations,
     to_camera_graspset,
 )
-from simbench.api.config import option, resolve_config
-from simbench.api.detector import Detector, Observation
-from simbench.api.registry import register
-from simbench.api.grasps import GraspSet
-from simbench.detectors.oracle.surface import WorldMesh, line_grid_hits, world_mesh
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     GripperGeometry,

@@ -21,12 +21,12 @@ import torch
 
 from simbench.api.config import option, resolve_config
 from simbench.api.detector import Detector, Observation
-from simbench.nn.threads import torch_threads
 from simbench.api.grasps import GraspSet
+from simbench.api.weights import policy_path
 from simbench.detectors.planar.crops import centre_crop, depth_input, rgb_input
 from simbench.detectors.planar.decode import decode_maps
 from simbench.detectors.planar.nets import NetConfig, build_net
-from simbench.api.weights import policy_path
+from simbench.nn.threads import torch_threads
 
 __all__ = ["PlanarConfig", "PlanarDetector", "load_net"]
 

@@ -35,13 +35,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import batch_indices
 from simbench.detectors.planar.card import model_card
 from simbench.detectors.planar.data import PlanarViewDataset
 from simbench.detectors.planar.evaluate import evaluate
 from simbench.detectors.planar.losses import LOSS_KEYS, map_losses
 from simbench.detectors.planar.nets import NetConfig, build_net
+from simbench.nn.checkpoints import atomic_save, read_log, write_log
+from simbench.nn.training import batch_indices
 
 __all__ = ["LOG_FIELDS", "TrainResult", "train"]
 
