@@ -25,19 +25,13 @@ import numpy as np
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.api.detector import Observation
 from simbench.detectors.hudr.detector import HUDRDetector
-from simbench.harness.episode import SceneRuntime, first_observation
+from simbench.harness.episode import scene_frame
 from simbench.world.suite import load_suite
 
 
 def render(track: str, scene: int) -> Observation:
     """First wrist frame of table4 ``track`` ``scene`` (trial 0, seed 0), ground truth attached."""
-    suite = load_suite("table4")
-    rt = SceneRuntime.build(suite, track, scene)
-    try:
-        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
-    finally:
-        rt.close()
-    return obs
+    return scene_frame(load_suite("table4"), track, scene)
 
 
 def best_ious(labels: np.ndarray, obs: Observation) -> np.ndarray:

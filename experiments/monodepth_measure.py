@@ -35,16 +35,10 @@ def fraction_on_objects(grasp_t: np.ndarray, obs, radius: float = 0.02) -> float
 
 def _frame(track: str, scene: int):
     import simbench  # noqa: F401  (MUJOCO_GL before mujoco)
-    from simbench.harness.episode import SceneRuntime, first_observation
+    from simbench.harness.episode import scene_frame
     from simbench.world.suite import load_suite
 
-    suite = load_suite("table4")
-    rt = SceneRuntime.build(suite, track, scene)
-    try:
-        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
-    finally:
-        rt.close()
-    return obs
+    return scene_frame(load_suite("table4"), track, scene)
 
 
 def main(argv: list[str] | None = None) -> int:

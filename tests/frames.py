@@ -15,20 +15,14 @@ import numpy as np
 import simbench  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 from simbench.api.detector import Observation
 from simbench.api.grasps import GraspSet
-from simbench.harness.episode import SceneRuntime, first_observation
+from simbench.harness.episode import scene_frame
 from simbench.world.suite import load_suite
 
 
 @functools.lru_cache(maxsize=4)
 def rendered_frame(track: str = "general", scene: int = 1) -> Observation:
     """The first wrist frame of table4 ``track`` ``scene`` (trial 0, seed 0), privileged attached."""
-    suite = load_suite("table4")
-    rt = SceneRuntime.build(suite, track, scene)
-    try:
-        obs, _ = first_observation(rt, trial=0, seed=0, privileged=True)
-    finally:
-        rt.close()
-    return obs
+    return scene_frame(load_suite("table4"), track, scene)
 
 
 def object_points_cam(obs: Observation) -> np.ndarray:

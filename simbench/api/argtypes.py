@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
+from pathlib import Path
 
 
 def _number(text: str, kind: type, what: str) -> int | float:
@@ -39,3 +41,18 @@ def positive_float(text: str) -> float:
     if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return value
+
+
+def usage_error(message: str) -> int:
+    """Print ``simbench: error: MESSAGE`` on stderr; returns the usage exit status 2."""
+    print(f"simbench: error: {message}", file=sys.stderr)
+    return 2
+
+
+def train_paths_error(data: Path, out: Path) -> str:
+    """Why a ``simbench train`` command cannot use this dataset and output folder ("" if it can)."""
+    if not (data / "meta.json").is_file():
+        return f"{data} is not a simbench dataset (no meta.json)"
+    if out.exists() and not out.is_dir():
+        return f"--out {out} is a file, not a folder"
+    return ""

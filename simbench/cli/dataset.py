@@ -9,13 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from simbench.api.argtypes import positive_int as _positive_int
+from simbench.api.argtypes import usage_error as _usage
 
 __all__ = ["add_dataset_commands"]
-
-
-def _usage(message: str) -> int:
-    print(f"simbench: error: {message}", file=sys.stderr)
-    return 2
 
 
 def cmd_dataset_generate(args: argparse.Namespace) -> int:

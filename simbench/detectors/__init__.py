@@ -1,26 +1,8 @@
-"""Grasp detectors: the :class:`Detector` contract, its inputs, and the registry.
+"""Built-in grasp detectors, one folder (or module) per family; the registry finds them.
 
-Built-in detectors live in submodules (``oracle``, ``antipodal``) and register themselves
-when the registry first looks them up; importing this package imports none of them.
+Each family holds its detector and everything only it uses: network, targets, data, training,
+evaluation, model card. Families import the contract (:mod:`simbench.api`), the geometry
+helpers (:mod:`simbench.geometry`) and the shared torch parts (:mod:`simbench.nn`), never the
+harness. Importing this package imports no detector: :data:`simbench.api.registry.BUILTINS`
+names each one's module, imported on first lookup.
 """
-
-from simbench.api.detector import Detector, DetectorLike, Observation, Privileged
-from simbench.api.registry import (
-    ENTRY_POINT_GROUP,
-    UnknownDetectorError,
-    get_detector,
-    list_detectors,
-    register,
-)
-
-__all__ = [
-    "Detector",
-    "DetectorLike",
-    "Observation",
-    "Privileged",
-    "ENTRY_POINT_GROUP",
-    "UnknownDetectorError",
-    "get_detector",
-    "list_detectors",
-    "register",
-]

@@ -138,6 +138,17 @@ def first_observation(rt: SceneRuntime, trial: int, seed: int,
     return observe(rt, np.random.default_rng(seeds.noise), state, privileged=privileged)
 
 
+def scene_frame(suite: Suite, track: str, scene: int, trial: int = 0, seed: int = 0,
+                privileged: bool = True) -> Observation:
+    """:func:`first_observation` of one episode of a scene built (and closed) here."""
+    rt = SceneRuntime.build(suite, track, scene)
+    try:
+        obs, _ = first_observation(rt, trial=trial, seed=seed, privileged=privileged)
+    finally:
+        rt.close()
+    return obs
+
+
 def aimed_object(rt: SceneRuntime, point: np.ndarray, active: np.ndarray) -> int:
     """The active object whose collision geometry is nearest to ``point`` (world), or -1.
 

@@ -4,11 +4,13 @@ deterministic batches (a resumed run draws the same batches as an uninterrupted 
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
-__all__ = ["batch_indices", "cosine_lr", "resolve_device"]
+__all__ = ["apply_loss", "batch_indices", "cosine_lr", "resolve_device", "restore_checkpoint"]
 
 
 def resolve_device(device: str = "auto") -> torch.device:
@@ -36,3 +38,25 @@ def batch_indices(step: int, batch_size: int, n: int, seed: int) -> list[int]:
         epoch, pos = divmod(k, n)
         out.append(int(np.random.default_rng(seed + epoch).permutation(n)[pos]))
     return out
+
+
+def apply_loss(opt: torch.optim.Optimizer, losses: dict[str, torch.Tensor], step: int | None = None) -> None:
+    """Back-propagate ``losses["loss"]`` and take the optimiser step (gradients zeroed by the
+    caller before the forward pass); a non-finite loss stops training, it never trains on."""
+    if not torch.isfinite(losses["loss"]):
+        terms = ", ".join(f"{k} {float(v.detach()):.4g}" for k, v in losses.items())
+        raise FloatingPointError(f"non-finite loss{f' at step {step}' if step is not None else ''}: {terms}")
+    losses["loss"].backward()
+    opt.step()
+
+
+def restore_checkpoint(ck: dict[str, Any], model: torch.nn.Module, opt: torch.optim.Optimizer, steps: int,
+                       path: Path) -> tuple[int, float]:
+    """Load a checkpoint's model and optimiser state (its options already checked by the caller);
+    returns its step and the training wall time spent up to it. A checkpoint past ``steps``
+    is an error: a run is resumed to its own length or longer, never cut back."""
+    if ck["step"] > steps:
+        raise ValueError(f"{path} is at step {ck['step']}, past --steps {steps}")
+    model.load_state_dict(ck["model"])
+    opt.load_state_dict(ck["optimizer"])
+    return int(ck["step"]), float(ck.get("wall_s", 0.0))

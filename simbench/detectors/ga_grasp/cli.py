@@ -3,19 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from simbench.api.argtypes import positive_float as _positive_float
 from simbench.api.argtypes import positive_int as _positive_int
+from simbench.api.argtypes import train_paths_error
+from simbench.api.argtypes import usage_error as _usage
 
 __all__ = ["add_train_command"]
-
-def _usage(message: str) -> int:
-    print(f"simbench: error: {message}", file=sys.stderr)
-    return 2
-
 
 def _parse_repeat(text: str | None) -> dict[str, int]:
     """``"transparent=2,general=1"`` -> ``{"transparent": 2, "general": 1}``."""
@@ -34,12 +30,9 @@ def cmd_train_ga_grasp(args: argparse.Namespace) -> int:
     from simbench.detectors.ga_grasp.targets import parse_modalities
     from simbench.detectors.ga_grasp.train import train
 
-    data = Path(args.data)
-    if not (data / "meta.json").is_file():
-        return _usage(f"{data} is not a simbench dataset (no meta.json)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        return _usage(f"--out {out} is a file, not a folder")
+    data, out = Path(args.data), Path(args.out)
+    if why := train_paths_error(data, out):
+        return _usage(why)
     if args.init is not None and not Path(args.init).is_file():
         return _usage(f"--init {args.init}: no such file")
     if not 0.0 <= args.view_spread_deg <= 90.0:

@@ -47,7 +47,7 @@ from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import MODALITIES, SeedTargeter
 from simbench.nn.checkpoints import atomic_save, read_log, write_log
 from simbench.nn.sparse_tensor import SparseTensor
-from simbench.nn.training import batch_indices, cosine_lr, resolve_device
+from simbench.nn.training import apply_loss, batch_indices, cosine_lr, resolve_device, restore_checkpoint
 
 __all__ = [
     "LOG_FIELDS",
@@ -236,17 +236,13 @@ def train(
             )
         if tuple(ck["settings"]["modalities"]) != tuple(modalities):
             raise ValueError(f"{ckpt_path} was trained with modalities {ck['settings']['modalities']}")
-        if ck["step"] > steps:
-            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
         # A checkpoint from before --track-repeat existed drew every view once.
         for key, now in (("view_spread_deg", view_spread_deg), ("soft_targets", soft_targets),
                          ("track_repeat", repeat)):
             was = ck["settings"].get(key, {} if key == "track_repeat" else now)
             if was != now:
                 raise ValueError(f"{ckpt_path} was trained with {key} = {was}")
-        model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
+        start, wall_prev = restore_checkpoint(ck, model, opt, steps, ckpt_path)
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
     elif init_weights is not None:
@@ -307,10 +303,7 @@ def train(
         out_net = model(x, graspable=graspable, label_fn=targeter, voxel_xyz=b["voxel_xyz"].to(dev))
         targets = {"graspable": graspable, **out_net["seed_targets"]}
         losses = ga_grasp_loss(out_net, targets, soft=soft_targets)
-        if not torch.isfinite(losses["loss"]):
-            raise FloatingPointError(f"non-finite loss at step {step}: {losses}")
-        losses["loss"].backward()
-        opt.step()
+        apply_loss(opt, losses, step)
         dt = time.perf_counter() - t0
         wall_run += dt
         last = {k: float(losses[k].detach()) for k in LOSS_KEYS}

@@ -3,18 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
-from simbench.api.argtypes import positive_int
+from simbench.api.argtypes import positive_int, train_paths_error
+from simbench.api.argtypes import usage_error as _usage
 
 __all__ = ["add_train_command", "cmd_train_locnet"]
-
-
-def _usage(message: str) -> int:
-    print(f"simbench: error: {message}", file=sys.stderr)
-    return 2
 
 
 def cmd_train_locnet(args: argparse.Namespace) -> int:
@@ -27,10 +22,8 @@ def cmd_train_locnet(args: argparse.Namespace) -> int:
     from simbench.detectors.locnet.train import train
 
     data, out = Path(args.data), Path(args.out)
-    if not (data / "meta.json").is_file():
-        return _usage(f"{data} is not a simbench dataset (no meta.json)")
-    if out.exists() and not out.is_dir():
-        return _usage(f"--out {out} is a file, not a folder")
+    if why := train_paths_error(data, out):
+        return _usage(why)
     if not 0 < args.lr < 1:
         return _usage(f"--lr must be in (0, 1), got {args.lr}")
     torch.set_num_threads(args.threads)

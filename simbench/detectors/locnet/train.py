@@ -44,7 +44,7 @@ from simbench.detectors.locnet.data import LocNetViews, make_batch
 from simbench.detectors.locnet.net import LocNet, LocNetConfig
 from simbench.detectors.locnet.targets import class_kernel
 from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import batch_indices, cosine_lr, resolve_device
+from simbench.nn.training import apply_loss, batch_indices, cosine_lr, resolve_device, restore_checkpoint
 
 __all__ = ["LOG_FIELDS", "TrainResult", "locnet_loss", "train"]
 
@@ -119,11 +119,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None
         if ck["config"] != cfg.to_dict() or ck["settings"] != settings:
             raise ValueError(f"{ckpt_path} was trained with other options; "
                              "use another --out or the same options")
-        if ck["step"] > steps:
-            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
-        model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        start, wall_prev = int(ck["step"]), float(ck["wall_s"])
+        start, wall_prev = restore_checkpoint(ck, model, opt, steps, ckpt_path)
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
     rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
@@ -147,10 +143,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: LocNetConfig | None
         batch = {k: v.to(dev) for k, v in make_batch(items, rng, cfg.num_classes, pixels_per_view).items()}
         opt.zero_grad(set_to_none=True)
         losses = locnet_loss(model, batch)
-        if not torch.isfinite(losses["loss"]):
-            raise FloatingPointError(f"non-finite loss at step {step}")
-        losses["loss"].backward()
-        opt.step()
+        apply_loss(opt, losses, step)
         dt = time.perf_counter() - t0
         wall_run += dt
         last = {k: float(v.detach()) for k, v in losses.items()}

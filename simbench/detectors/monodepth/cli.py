@@ -2,19 +2,14 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from simbench.api.argtypes import positive_float as _positive_float
-from simbench.api.argtypes import positive_int
+from simbench.api.argtypes import positive_int, train_paths_error
+from simbench.api.argtypes import usage_error as _usage
 
 __all__ = ["add_train_command", "cmd_train_monodepth"]
-
-
-def _usage(message: str) -> int:
-    print(f"simbench: error: {message}", file=sys.stderr)
-    return 2
 
 
 
@@ -34,10 +29,8 @@ def cmd_train_monodepth(args: argparse.Namespace) -> int:
     from simbench.detectors.monodepth.train import train
 
     data, out = Path(args.data), Path(args.out)
-    if not (data / "meta.json").is_file():
-        return _usage(f"{data} is not a simbench dataset (no meta.json)")
-    if out.exists() and not out.is_dir():
-        return _usage(f"--out {out} is a file, not a folder")
+    if why := train_paths_error(data, out):
+        return _usage(why)
     cfg = DepthNetConfig(channels=args.channels, downsample=args.downsample)
     tracks = tuple(args.tracks.split(",")) if args.tracks else None
     log = None if args.quiet else (lambda s: print(s, flush=True))

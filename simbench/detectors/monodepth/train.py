@@ -34,7 +34,7 @@ from simbench.detectors.monodepth.losses import depth_loss
 from simbench.detectors.monodepth.net import DepthNet, DepthNetConfig
 from simbench.detectors.monodepth.predict import MODEL_FORMAT
 from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import cosine_lr
+from simbench.nn.training import apply_loss, cosine_lr, restore_checkpoint
 
 __all__ = ["LOG_FIELDS", "TrainResult", "cosine_lr", "train", "train_step"]
 
@@ -59,10 +59,7 @@ def train_step(model: DepthNet, opt: torch.optim.Optimizer, x: torch.Tensor,
     model.train()
     opt.zero_grad(set_to_none=True)
     losses = depth_loss(model(x), target)
-    if not torch.isfinite(losses["loss"]):
-        raise FloatingPointError(f"non-finite loss: {losses}")
-    losses["loss"].backward()
-    opt.step()
+    apply_loss(opt, losses)
     return {k: float(v.detach()) for k, v in losses.items()}
 
 
@@ -146,11 +143,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
             k: v for k, v in settings.items() if k != "threads"}
         if ck["config"] != cfg.to_dict() or not same:
             raise ValueError(f"{ckpt_path} was trained with other options; use another --out or the same options")
-        if ck["step"] > steps:
-            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
-        model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        start, wall_prev = int(ck["step"]), float(ck["wall_s"])
+        start, wall_prev = restore_checkpoint(ck, model, opt, steps, ckpt_path)
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
 

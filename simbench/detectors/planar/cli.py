@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from simbench.api.argtypes import positive_float as _positive_float
-from simbench.api.argtypes import positive_int
+from simbench.api.argtypes import positive_int, train_paths_error
+from simbench.api.argtypes import usage_error as _usage
 
 __all__ = ["add_train_command", "cmd_train_planar"]
 
@@ -19,11 +19,6 @@ DEFAULT_CHANNELS = {"ggcnn": 32, "grconvnet": 16}
 DEFAULT_BATCH = {"ggcnn": 4, "grconvnet": 4}
 
 
-def _usage(message: str) -> int:
-    print(f"simbench: error: {message}", file=sys.stderr)
-    return 2
-
-
 
 def cmd_train_planar(args: argparse.Namespace) -> int:
     """Train (or resume) GG-CNN or GR-ConvNet on a dataset's train split."""
@@ -32,12 +27,9 @@ def cmd_train_planar(args: argparse.Namespace) -> int:
     from simbench.detectors.planar.nets import NetConfig
     from simbench.detectors.planar.train import train
 
-    data = Path(args.data)
-    if not (data / "meta.json").is_file():
-        return _usage(f"{data} is not a simbench dataset (no meta.json)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        return _usage(f"--out {out} is a file, not a folder")
+    data, out = Path(args.data), Path(args.out)
+    if why := train_paths_error(data, out):
+        return _usage(why)
     torch.set_num_threads(args.threads)
     cfg = NetConfig(args.model, 1 if args.model == "ggcnn" else 4,
                     getattr(args, "channels", None) or DEFAULT_CHANNELS[args.model])

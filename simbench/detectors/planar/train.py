@@ -41,7 +41,7 @@ from simbench.detectors.planar.evaluate import evaluate
 from simbench.detectors.planar.losses import LOSS_KEYS, map_losses
 from simbench.detectors.planar.nets import NetConfig, build_net
 from simbench.nn.checkpoints import atomic_save, read_log, write_log
-from simbench.nn.training import batch_indices
+from simbench.nn.training import apply_loss, batch_indices, restore_checkpoint
 
 __all__ = ["LOG_FIELDS", "TrainResult", "train"]
 
@@ -101,11 +101,7 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
         if ck["config"] != dataclasses.asdict(cfg):
             raise ValueError(f"{ckpt_path} was trained with config {ck['config']}; "
                              "use another --out or the same options")
-        if ck["step"] > steps:
-            raise ValueError(f"{ckpt_path} is at step {ck['step']}, past --steps {steps}")
-        model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        start, wall_prev = int(ck["step"]), float(ck.get("wall_s", 0.0))
+        start, wall_prev = restore_checkpoint(ck, model, opt, steps, ckpt_path)
         if log:
             log(f"resuming from {ckpt_path} at step {start}")
     rows: list[dict[str, Any]] = list(read_log(log_path, start)) if start else []
@@ -129,10 +125,7 @@ def train(data_dir: str | Path, out_dir: str | Path, cfg: NetConfig, steps: int 
         y = torch.stack([b for _, b in items])
         opt.zero_grad(set_to_none=True)
         losses = map_losses(model(x), y, cfg.arch)
-        if not torch.isfinite(losses["loss"]):
-            raise FloatingPointError(f"non-finite loss at step {step}")
-        losses["loss"].backward()
-        opt.step()
+        apply_loss(opt, losses, step)
         dt = time.perf_counter() - t0
         wall_run += dt
         last = {k: float(v.detach()) for k, v in losses.items()}
