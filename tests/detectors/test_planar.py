@@ -200,7 +200,7 @@ def test_train_resume_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     with pytest.raises(ValueError, match="different|config"):
         train(data, out, NetConfig("grconvnet", 4, 8), steps=4, batch_size=1)
     parser = argparse.ArgumentParser()
-    add_train_command(parser.add_subparsers())
+    add_train_command(parser.add_subparsers(), "ggcnn")
     args = parser.parse_args(["ggcnn", "--data", str(tmp_path), "--out", str(tmp_path / "x")])
     assert args.func(args) == 2                                 # not a dataset: exit 2
     err = capsys.readouterr().err
