@@ -141,6 +141,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(bench_detect(args.suite, split_specs(args.detector), scenes=args.scenes or 3,
                            repeats=args.repeats or 3))
         return 0
+    if args.what == "attempt":
+        from simbench.bench.attempt import bench_attempt
+
+        tracks = None if args.track == "all" else (args.track,)
+        print(bench_attempt(args.suite, args.detector, tracks, scenes=args.scenes or 2, trials=args.trials,
+                            seed=args.seed))
+        return 0
     if args.what == "run":
         from simbench.bench.run import bench_run
 
@@ -267,8 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scene)
 
     p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism), "
-                                     "run (episodes/s by workers and backend)")
-    p.add_argument("what", choices=["world", "settle", "depth", "run", "detect"], help="what to benchmark")
+                                     "run (episodes/s by workers and backend), attempt (cost per phase)")
+    p.add_argument("what", choices=["world", "settle", "depth", "run", "detect", "attempt"], help="what to benchmark")
     p.add_argument("--suite", default="table4", help="suite (default table4)")
     p.add_argument("--track", default="general", help="track (default general)")
     p.add_argument("--scene", type=_positive_int, default=6, help="scene index (default 6, an 8-object scene)")
@@ -276,10 +283,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="timed repetitions (default 20 for 'world', 3 calls per frame for 'detect', "
                         "1 interleaved round for 'run')")
     p.add_argument("--scenes", type=_positive_int, default=None,
-                   help="scenes per track for 'settle' and 'depth' (default 7) and 'run' (default 2)")
+                   help="scenes per track for 'settle' and 'depth' (default 7), 'run' and 'attempt' (default 2)")
     p.add_argument("--detector", default="antipodal",
-                   help="detector for 'run', comma list for 'detect' (default antipodal)")
-    p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' (default 2)")
+                   help="detector for 'run' and 'attempt', comma list for 'detect' (default antipodal)")
+    p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' and 'attempt' (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed for 'attempt' (default 0)")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="W of 'run': 1 worker vs W (default: the CPU count)")
     p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")

@@ -100,9 +100,37 @@ class ExecutorConfig:
 
 
 @dataclass
-class Timings:
+class PhaseTiming:
+    """Cost of one executor phase, summed over its runs (``simbench bench attempt``)."""
+
+    count: int = 0  # times the phase was entered
+    periods: int = 0  # control periods simulated
+    sim_s: float = 0.0
     physics_s: float = 0.0
     ik_s: float = 0.0
+    contacts: int = 0  # MuJoCo contacts summed over the control periods
+
+    def add(self, other: PhaseTiming) -> None:
+        for f in ("count", "periods", "sim_s", "physics_s", "ik_s", "contacts"):
+            setattr(self, f, getattr(self, f) + getattr(other, f))
+
+    @property
+    def mean_contacts(self) -> float:
+        return self.contacts / self.periods if self.periods else 0.0
+
+    @property
+    def realtime(self) -> float:
+        """Simulated seconds per physics wall second."""
+        return self.sim_s / self.physics_s if self.physics_s > 0 else 0.0
+
+
+@dataclass
+class Timings:
+    """Wall time of the last attempt's physics and IK, and per phase (never reset here)."""
+
+    physics_s: float = 0.0
+    ik_s: float = 0.0
+    phases: dict[str, PhaseTiming] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -148,11 +176,22 @@ class PickPlaceExecutor:
         self.timings = Timings()
         self._q_ref = robot.HOME_QPOS.copy()
         self._warnings0 = 0  # divergence warnings counted before this attempt
+        self._phase: PhaseTiming | None = None  # where _physics and IK time go (bench attempt)
         self.max_tracking_error = 0.0  # of the last follow() (m), for diagnostics
 
     # -- low level --------------------------------------------------------------------------
     def _arm_q(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.ids.arm_qpos_adr].copy()
+
+    def _enter(self, name: str) -> None:
+        """Book the physics and IK that follow under phase ``name``."""
+        self._phase = self.timings.phases.setdefault(name, PhaseTiming())
+        self._phase.count += 1
+
+    def _ik_time(self, seconds: float) -> None:
+        self.timings.ik_s += seconds
+        if self._phase is not None:
+            self._phase.ik_s += seconds
 
     def _check(self, data: mujoco.MjData) -> None:
         why = divergence(data, self._warnings0)
@@ -173,7 +212,14 @@ class PickPlaceExecutor:
                 data.ctrl[acts] = np.clip(c, self._ctrl_lo, self._ctrl_hi)
                 mujoco.mj_step(self.model, data)
         self.gripper.update_pad_friction(data)
-        self.timings.physics_s += time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0
+        self.timings.physics_s += elapsed
+        if self._phase is not None:
+            ph = self._phase
+            ph.periods += 1
+            ph.sim_s += self.n_substeps * self.model.opt.timestep
+            ph.physics_s += elapsed
+            ph.contacts += data.ncon
         self._check(data)
 
     def _tcp(self, data: mujoco.MjData) -> np.ndarray:
@@ -208,7 +254,7 @@ class PickPlaceExecutor:
             t0 = time.perf_counter()
             q_new = self.ik.step(self._q_ref, segment.at(t), dt)
             ref_tcp = self.ik.current_tcp()
-            self.timings.ik_s += time.perf_counter() - t0
+            self._ik_time(time.perf_counter() - t0)
             err = self._track(data, q_new, ref_tcp)
             if self.last_hit is None:
                 self.last_hit = self.contacts.first_hit(data)
@@ -247,7 +293,7 @@ class PickPlaceExecutor:
             q_new = q0 + min_jerk((k + 1) * dt / duration) * dq
             t0 = time.perf_counter()
             ref_tcp = self.ik.tcp_pose(q_new)
-            self.timings.ik_s += time.perf_counter() - t0
+            self._ik_time(time.perf_counter() - t0)
             err = self._track(data, q_new, ref_tcp)
             blocked_for = blocked_for + dt if err > cfg.blocked_error else 0.0
             if blocked_for >= cfg.blocked_time:
@@ -308,14 +354,16 @@ class PickPlaceExecutor:
         self.set_opening(data, width + cfg.width_clearance)
         blocked_in, failure, hit = "", "", None
         # Redundancy hint for the approach: the reachability check's solution at the grasp.
+        self._enter("plan")
         t0 = time.perf_counter()
         r_pre = self.ik.solve(pregrasp, robot.HOME_QPOS)
         r_grasp = self.ik.solve(grasp_tcp, r_pre.q)
-        self.timings.ik_s += time.perf_counter() - t0
+        self._ik_time(time.perf_counter() - t0)
         self.ik.set_posture(r_grasp.q if r_grasp.converged else None)
         try:
             start = self.ik.tcp_pose(self._q_ref)
             for seg in translate_then_rotate(start, pregrasp, grasp_tcp, sp):
+                self._enter(seg.name)
                 failure = self.follow(data, seg, settle=seg.name == "advance")
                 if failure:
                     blocked_in = seg.name
@@ -329,17 +377,22 @@ class PickPlaceExecutor:
         in_bin: tuple[int, ...] = ()
         opening = self.opening(data)
         if reached:
+            self._enter("close")
             opening = self.close_until_stall(data)
             in_closed = self.objects_in_hand(data)
             here = self.ik.tcp_pose(self._q_ref)
             lifted = pose_matrix(here[:3, :3], here[:3, 3] + np.array([0, 0, cfg.lift_height]))
+            self._enter("lift")
             self.follow(data, Segment.between(here, lifted, sp.lift, sp.angular, "lift"))
             in_lifted = self.objects_in_hand(data) if in_closed else ()
             if in_lifted:
+                self._enter("return")
                 self.move_joints(data, robot.HOME_QPOS, settle=False)  # "return" to the initial pose
                 held = self.objects_in_hand(data) or in_lifted
+                self._enter("to_bin")
                 self.move_to(data, self.release_pose(data, held), sp.linear, "to_bin", settle=True)
                 in_bin = self.objects_in_hand(data)
+                self._enter("release")
                 # Open only a little: a finger inside a hollow object (a rim grasp) opened to
                 # the full stroke wedges against the far wall and carries it away (seen).
                 self.set_opening(data, opening + 2 * cfg.release_gap)
@@ -355,9 +408,12 @@ class PickPlaceExecutor:
             # Back off along the approach axis before going home, so we don't drag the pile.
             here = self._tcp(data)
             back = pose_matrix(here[:3, :3], here[:3, 3] - cfg.retreat_distance * here[:3, 2])
+            self._enter("retreat")
             self.move_to(data, back, sp.approach, "retreat")
             self.set_opening(data, robot.GRIPPER_MAX_OPENING)
+        self._enter("home")
         self.move_joints(data, robot.HOME_QPOS)
+        self._phase = None
         return ExecutionResult(reached=reached, blocked_in=blocked_in, in_hand_closed=in_closed,
                                in_hand_lifted=in_lifted, in_hand_at_bin=in_bin, final_opening=opening,
                                sim_time=data.time - t_start, failure=failure, hit=hit)

@@ -147,6 +147,23 @@ def test_pick_and_place_success(rig, name: str, tilt: float) -> None:
     assert ex.opening(data) > 0.08
 
 
+def test_phase_timings_add_up(rig) -> None:
+    """The per-phase bookkeeping of ``simbench bench attempt`` covers the whole attempt."""
+    _model, _data, ex, _ = rig
+    ex.timings.phases.clear()
+    ex.timings.physics_s = ex.timings.ik_s = 0.0
+    _, result, verdict, _ = _attempt(rig, _grasp("box"), width=0.06)
+    assert verdict.outcome == "success"
+    ph = ex.timings.phases
+    assert list(ph) == ["plan", "translate", "rotate", "advance", "close", "lift", "return", "to_bin",
+                        "release", "home"]
+    assert all(p.count == 1 for p in ph.values())
+    assert sum(p.sim_s for p in ph.values()) == pytest.approx(result.sim_time, abs=1e-9)
+    assert sum(p.physics_s for p in ph.values()) == pytest.approx(ex.timings.physics_s, rel=1e-9)
+    assert sum(p.ik_s for p in ph.values()) == pytest.approx(ex.timings.ik_s, rel=1e-9)
+    assert ph["close"].contacts > 0 and ph["plan"].periods == 0
+
+
 def test_missed_grasp(rig) -> None:
     grasp = _grasp("box")
     grasp[0, 3] += 0.10  # 10 cm beside the box (away from the robot): closes on nothing
