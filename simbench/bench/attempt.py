@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass
 
 from simbench.api.records import is_counted
-from simbench.control.executor import PhaseTiming
+from simbench.control.timings import PhaseTiming
 from simbench.world.suite import load_suite
 
 __all__ = ["AttemptProfile", "bench_attempt", "profile_attempts"]
