@@ -1,7 +1,7 @@
 """The package layout: imports run one way, with no cycle, and no module grows past its budget.
 
 Layers, lowest first (a module may import its own package and any lower layer, never a
-higher one): files, api, geometry, nn, sensing, world, control, harness, dataset, evaluation,
+higher one): files, api, protocol, geometry, nn, sensing, world, control, harness, dataset, evaluation,
 runtime, bench, cli. Detectors sit beside the stack: they import only api, geometry, nn,
 other detectors and the dataset's on-disk format (``simbench.dataset.storage``, which their
 training reads), and nothing outside ``cli`` imports them except through the registry.
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "simbench"
-LAYERS = ["files", "api", "geometry", "nn", "sensing", "world", "control", "harness", "dataset",
+LAYERS = ["files", "api", "protocol", "geometry", "nn", "sensing", "world", "control", "harness", "dataset",
           "evaluation", "runtime", "bench", "cli"]
 DETECTOR_DEPS = {"api", "geometry", "nn", "detectors", "files"}
 DETECTOR_DATA = "simbench.dataset.storage"
@@ -129,3 +129,17 @@ def test_api_imports_no_heavy_library() -> None:
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             for n in names:
                 assert n.split(".")[0] not in heavy, f"{path.name} imports {n}"
+
+
+def test_protocol_wire_is_one_copyable_file() -> None:
+    """The detector side of the protocol runs where simbench is not installed: numpy and the
+    standard library only."""
+    import sys
+
+    path = ROOT / "protocol" / "wire.py"
+    allowed = set(sys.stdlib_module_names) | {"numpy", "__future__"}
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                 else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+        for n in names:
+            assert n.split(".")[0] in allowed, f"wire.py imports {n}"

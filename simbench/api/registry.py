@@ -6,7 +6,9 @@
    imported lazily on first lookup);
 2. an entry point named ``spec`` in the group ``simbench.detectors``, e.g. in a plugin's
    ``pyproject.toml``: ``[project.entry-points."simbench.detectors"] mine = "pkg.mod:MyDet"``;
-3. ``"package.module:ClassName"``: import the module, take the attribute.
+3. ``"package.module:ClassName"``: import the module, take the attribute;
+4. ``exec:CMD ARGS`` or ``remote:ADDR``: a detector in another process, spoken to over the
+   detector protocol (:mod:`simbench.protocol.remote`, docs/protocol.md).
 
 Options may ride in the spec as ``NAME[key=value;key=value]`` (e.g.
 ``ga_grasp[weights=runs/x/model.pt]``), so one string names a configured detector everywhere
@@ -73,6 +75,7 @@ BUILTINS: dict[str, Builtin] = {
     "monodepth": Builtin("simbench.detectors.monodepth.detector", "simbench.detectors.monodepth.cli"),
 }
 _BUILTIN_MODULES = [b.module for b in BUILTINS.values()]
+REMOTE_PREFIXES = ("exec:", "remote:")  # a detector in another process (docs/protocol.md)
 
 _REGISTRY: dict[str, Callable[..., Any]] = {}
 _builtins_loaded = False
@@ -220,6 +223,9 @@ def detector_factory(spec: str) -> Callable[..., Any]:
 def get_detector(spec: str, **kwargs: Any) -> DetectorLike:
     """Instantiate the detector ``spec`` (built-in name, plugin name, or ``module:Class``,
     optionally with ``[key=value;...]`` options)."""
+    if spec.startswith(REMOTE_PREFIXES):  # another process: simbench.protocol.remote
+        remote = importlib.import_module("simbench.protocol.remote")
+        return remote.RemoteDetector(spec, **kwargs)  # type: ignore[no-any-return]
     spec, options = parse_spec(spec)
     kwargs = {**options, **kwargs}
     factory = _resolve(spec)

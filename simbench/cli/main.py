@@ -39,13 +39,20 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_serve_detector(args: argparse.Namespace) -> int:
+    """Serve a detector until killed (one instance per connection)."""
+    from simbench.protocol.host import main as serve_main
+
+    return serve_main([args.spec] + (["--listen", args.listen] if args.listen else []))
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     """CI gate: exit 1 with a one-line reason on a significant drop in success rate, attempts per
     episode, completion or declutter, on any sim_error, or on an incomplete run."""
     from simbench.evaluation.gate import GateError, check_run, config_note
 
     try:
-        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha)
+        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha, require_sealed=args.require_sealed)
         note = config_note(Path(args.run), Path(args.baseline))
     except GateError as exc:
         raise UsageError(str(exc)) from None
@@ -62,22 +69,26 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Table 4 from saved runs (several side by side)."""
-    from simbench.evaluation.report import PRIVILEGED_LABEL, render_comparison, render_report
+    from simbench.evaluation.gate import sealed_run
+    from simbench.evaluation.report import PRIVILEGED_LABEL, SEALED_LABEL, render_comparison, render_report
     from simbench.evaluation.tables import read_attempts, read_episodes
 
-    runs, privileged = {}, {}
+    runs, privileged, sealed = {}, {}, {}
     for d in args.runs:
         path = Path(d)
         if not (path / "attempts.parquet").is_file() or not (path / "episodes.parquet").is_file():
             raise UsageError(f"{path} is not a run directory (no attempts.parquet / episodes.parquet)")
         manifest = json.loads((path / "manifest.json").read_text()) if (path / "manifest.json").is_file() else {}
         privileged[path.name] = bool(manifest.get("detector_info", {}).get("needs_privileged", False))
-        label = path.name + (" (privileged)" if privileged[path.name] and len(args.runs) > 1 else "")
+        sealed[path.name] = sealed_run(manifest)
+        label = path.name + (" (privileged)" if privileged[path.name] and len(args.runs) > 1 else "") + (
+            " (sealed)" if sealed[path.name] and len(args.runs) > 1 else "")
         runs[label] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
     if len(runs) == 1:
         (att, eps), = runs.values()
         name = Path(args.runs[0]).name
-        title = f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "")
+        title = f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "") + (
+            SEALED_LABEL if sealed[name] else "")
         print(render_report(att, eps, args.format, title=title))
     else:
         print(render_comparison(runs, args.format))
@@ -225,7 +236,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds a detect() call may take before it is a detector_error (default 30; 0 = no limit)")
     p.add_argument("--video", action="store_true",
                    help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
+    p.add_argument("--sealed", action="store_true",
+                   help="run the detector in its own fresh interpreter behind the detector protocol, so it "
+                        "provably sees only the frame (docs/protocol.md); privileged detectors refuse")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("serve-detector", help="serve a detector over the detector protocol (for exec:/remote:)")
+    p.add_argument("spec", help="a registered name, NAME[key=value;...], or module:Class")
+    p.add_argument("--listen", default=None,
+                   help="unix:/path or tcp:HOST:PORT (default $SIMBENCH_DETECTOR_ADDRESS, set by exec:)")
+    p.set_defaults(func=cmd_serve_detector)
 
     p = sub.add_parser("baseline", help="write a regression baseline (per track: successes, counted attempts, "
                                         "episodes, cleared, placed, objects, sim_error episodes) from a run, "
@@ -242,6 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
     p.add_argument("--alpha", type=float, default=0.05,
                    help="false-alarm level of the whole gate, split over the tracks (default 0.05)")
+    p.add_argument("--require-sealed", action="store_true",
+                   help="also fail unless the detector ran sealed (--sealed, exec: or remote:) in every session")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("report", help="Table 4 from saved run directories, side by side")

@@ -81,7 +81,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out {out} is a file, not a folder")
     try:
-        detector = describe_detector(cfg.detector)  # fail before anything is written
+        detector = describe_detector(cfg.detector, args.sealed)  # fail before anything is written
     except (UnknownDetectorError, DetectorConfigError) as exc:
         raise UsageError(str(exc)) from None
     except Exception as exc:  # noqa: BLE001 - e.g. missing weights: one line, nothing written
@@ -97,7 +97,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.ray_address and args.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
     opts = RunOptions(workers=args.workers or os.cpu_count() or 1, backend=args.backend,
-                      ray_address=args.ray_address, video=args.video)
+                      ray_address=args.ray_address, video=args.video, sealed=args.sealed)
     try:
         result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts, detector=detector)
     except StoreError as exc:

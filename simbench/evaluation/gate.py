@@ -55,6 +55,7 @@ __all__ = [
     "attempts_rate_gate",
     "check_run",
     "load_baseline",
+    "sealed_run",
     "suite_digest",
     "track_counts",
     "track_tests",
@@ -262,9 +263,17 @@ def _sim_errors(attempts: Any, episodes: Any, track: str) -> str:
             f"(e.g. scene {int(first['scene'])} trial {int(first['trial'])})")
 
 
-def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05) -> CheckResult:
+def sealed_run(manifest: dict[str, Any]) -> bool:
+    """Whether every session of a run had its detector behind the protocol (``--sealed``,
+    ``exec:``, ``remote:``): then it provably saw only the frames."""
+    sessions = manifest.get("sessions") or []
+    return bool(sessions) and all(s.get("sealed") for s in sessions)
+
+
+def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05, require_sealed: bool = False) -> CheckResult:
     """The gate; ``failed`` on a significant drop of any test on any track, on any sim_error,
-    or on an incomplete run. Each test runs at ``alpha / (4 m)``, m = the baseline's tracks."""
+    or on an incomplete run, and with ``require_sealed`` on a run whose detector was not sealed.
+    Each test runs at ``alpha / (4 m)``, m = the baseline's tracks."""
     if not 0.0 < alpha < 1.0:
         raise GateError(f"alpha must be in (0, 1), got {alpha}")
     baseline = load_baseline(baseline_path)
@@ -293,6 +302,12 @@ def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05) -> CheckR
         if diverged:
             physics.append(diverged)
     incomplete = _incomplete(manifest, len(eps))
+    if require_sealed:
+        sealed = sealed_run(manifest)
+        lines.append(("pass" if sealed else "FAIL") + " sealed: the detector ran behind the protocol in every session"
+                     + ("" if sealed else " (it did not: run with --sealed, exec: or remote:)"))
+        if not sealed:
+            incomplete = incomplete or "the run is not sealed (--require-sealed)"
     failures = ([incomplete] if incomplete else []) + physics + [r for _, _, r in sorted(ranked)]
     if failures:
         reason = failures[0] + (f" (and {len(failures) - 1} more)" if len(failures) > 1 else "")

@@ -33,11 +33,13 @@ from simbench.api.records import OUTCOMES
 from simbench.evaluation.breakdown import hit_table, material_table, outcome_table
 from simbench.evaluation.metrics import TOTAL, scene_table
 
-__all__ = ["FORMATS", "TRACK_TITLES", "PRIVILEGED_LABEL", "render_report", "render_comparison",
+__all__ = ["FORMATS", "TRACK_TITLES", "PRIVILEGED_LABEL", "SEALED_LABEL", "render_report", "render_comparison",
            "format_pct"]
 
 PRIVILEGED_LABEL = " (privileged: it sees the true object poses and meshes)"
 """Appended to the heading of a run whose detector reads ground truth (the harness ceiling)."""
+SEALED_LABEL = " (sealed: the detector ran in its own process and saw only the frame)"
+"""Appended to the heading of a run whose detector ran behind the detector protocol."""
 
 FORMATS: tuple[str, ...] = ("md", "csv", "tex", "html")
 TRACK_TITLES: dict[str, str] = {

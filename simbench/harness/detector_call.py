@@ -84,6 +84,9 @@ def _call_with_timeout(detector: object, obs: Observation, timeout_s: float) -> 
     thread.start()
     thread.join(timeout_s)
     if thread.is_alive() or "result" not in box:
+        cancel = getattr(detector, "cancel", None)  # e.g. a remote detector kills its server
+        if callable(cancel):
+            cancel()
         return DetectorCall(None, f"timeout: detect() ran past {timeout_s:g} s", "timeout")
     return box["result"]
 

@@ -34,7 +34,7 @@ from typing import Any
 import pandas as pd
 
 from simbench.api.weights import weights_digest
-from simbench.evaluation.report import PRIVILEGED_LABEL, render_report
+from simbench.evaluation.report import PRIVILEGED_LABEL, SEALED_LABEL, render_report
 from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.files import atomic_path, atomic_write
 from simbench.runtime.progress import PlainProgress, Progress
@@ -114,6 +114,8 @@ class DetectorInfo:
     cls: str  # module.Class
     weights: str  # weights_digest, "" without weights
     config: dict[str, Any] | None  # the resolved Config as JSON data; None when the class has none
+    sealed: bool = False  # it runs in its own process behind the detector protocol
+    server: dict[str, Any] | None = None  # what that server reported (name, version, pid)
 
     def apply(self, cfg: RunConfig) -> RunConfig:
         """``cfg`` with this detector's weights digest and resolved config, both hashed."""
@@ -124,20 +126,39 @@ class DetectorInfo:
         out: dict[str, Any] = {"name": self.name, "needs_privileged": self.needs_privileged, "class": self.cls}
         if self.config is not None:
             out["config"] = self.config
+        if self.sealed:
+            out["sealed"] = True
+            out["server"] = self.server
         return out
 
 
-def describe_detector(spec: str) -> DetectorInfo:
-    """Build the detector of ``spec`` once (fails here on a bad spec, missing weights...) and
-    describe it; the workers build their own copies."""
-    from simbench.api.config import config_dict
-    from simbench.api.registry import get_detector
+def worker_detector(spec: str, sealed: bool) -> str:
+    """The spec the workers build: ``spec`` itself, or with ``sealed`` served by a fresh
+    interpreter (``exec:`` and ``remote:`` specs are sealed already)."""
+    from simbench.protocol.remote import sealed_spec
 
-    det = get_detector(spec)
-    config = getattr(det, "config", None)
-    return DetectorInfo(name=getattr(det, "name", spec), needs_privileged=bool(getattr(det, "needs_privileged", False)),
-                        cls=f"{type(det).__module__}.{type(det).__qualname__}", weights=weights_digest(det),
-                        config=config_dict(config) if dataclasses.is_dataclass(config) else None)
+    return sealed_spec(spec) if sealed else spec
+
+
+def describe_detector(spec: str, sealed: bool = False) -> DetectorInfo:
+    """Build the detector of ``spec`` once (fails here on a bad spec, missing weights, a
+    privileged detector asked to run sealed...) and describe it; workers build their own."""
+    from simbench.api.config import config_dict
+    from simbench.api.registry import REMOTE_PREFIXES, get_detector
+
+    det = get_detector(worker_detector(spec, sealed))
+    try:
+        config = getattr(det, "config", None)
+        remote = spec.startswith(REMOTE_PREFIXES) or sealed
+        return DetectorInfo(name=getattr(det, "name", spec),
+                            needs_privileged=bool(getattr(det, "needs_privileged", False)),
+                            cls=f"{type(det).__module__}.{type(det).__qualname__}", weights=weights_digest(det),
+                            config=config_dict(config) if dataclasses.is_dataclass(config) else None,
+                            sealed=remote, server=getattr(det, "server", None) if remote else None)
+    finally:
+        close = getattr(det, "close", None)
+        if callable(close):
+            close()  # a served detector's process is not left behind
 
 
 @dataclass(frozen=True)
@@ -149,6 +170,7 @@ class RunOptions:
     ray_address: str | None = None
     video: bool = False
     retries: int = 1  # a worker death retries its episode this many times
+    sealed: bool = False  # run the detector behind the protocol in its own process
     episode_timeout: float | None = None  # s; None = a generous default from the suite
 
 
@@ -312,7 +334,7 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
     """
     opts = options or RunOptions()
     display = progress if isinstance(progress, Progress) else PlainProgress(progress)
-    described = detector or describe_detector(cfg.detector)  # fails here, before any worker starts
+    described = detector or describe_detector(cfg.detector, opts.sealed)  # fails here, before any worker
     cfg = described.apply(cfg)
     resuming = check_resumable(cfg, out)
     info = described.manifest()
@@ -322,12 +344,13 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
         manifest = load_manifest(out) if resuming else None
         manifest = manifest or _manifest(cfg, info, cfg.suite.source)
         session: dict[str, Any] = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "workers": opts.workers,
-                                   "backend": opts.backend, "restored": len(store.episodes),
+                                   "backend": opts.backend, "sealed": described.sealed,
+                                   "restored": len(store.episodes),
                                    "dropped_records": store.dropped}
         manifest["sessions"].append(session)
         _write_atomic(out / MANIFEST, json.dumps(manifest, indent=2, default=str))
         title = f"simbench {cfg.suite.name} — detector {info['name']}" + (
-            PRIVILEGED_LABEL if info["needs_privileged"] else "")
+            PRIVILEGED_LABEL if info["needs_privileged"] else "") + (SEALED_LABEL if described.sealed else "")
         keys = [k for k in cfg.episode_keys() if k not in store.episodes]
         display.start(len(cfg.episode_keys()), [(s.episode, s.attempts) for s in store.episodes.values()])
         last_write = [0.0]
@@ -348,7 +371,7 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
             store.add_failure(FailedEpisode(key=key, error=reason, tries=tries))
             display.failed(f"{key[0]} scene {key[1]} trial {key[2]}", reason)
 
-        spec = WorkerSpec(suite=cfg.suite, detector=cfg.detector, seed=cfg.seed, detect_timeout=cfg.detect_timeout,
+        spec = WorkerSpec(suite=cfg.suite, detector=worker_detector(cfg.detector, opts.sealed), seed=cfg.seed, detect_timeout=cfg.detect_timeout,
                           video_dir=str(out / "videos") if opts.video else None)
         callbacks = RunCallbacks(on_result=on_result, on_failed=on_failed, on_note=display.note,
                                  on_tick=display.tick)

@@ -176,6 +176,9 @@ class EpisodeWorker:
         for rt in self._runtimes.values():
             rt.close()
         self._runtimes.clear()
+        close = getattr(self.detector, "close", None)  # a served detector: stop its process
+        if callable(close):
+            close()
 
 
 def _die_with_parent() -> None:
