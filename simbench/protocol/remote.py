@@ -40,7 +40,7 @@ from simbench.api.detector import Detector, Observation
 from simbench.api.grasps import GraspSet
 from simbench.protocol import wire
 
-__all__ = ["RemoteDetector", "RemoteDetectorError", "sealed_spec"]
+__all__ = ["DetectorServerError", "RemoteDetector", "RemoteDetectorError", "sealed_spec"]
 
 CONNECT_TIMEOUT_S = 120.0  # a server's start-up: imports and weights
 # Run before the server's own code: drop every capability from the bounding set (root keeps
@@ -53,6 +53,10 @@ _JAIL = ("import ctypes, os, sys\n"
 
 class RemoteDetectorError(RuntimeError):
     """The remote detector cannot be used at all (one-line message)."""
+
+
+class DetectorServerError(RuntimeError):
+    """The server answered a request with an error (its detector raised); the stream is intact."""
 
 
 def sealed_spec(spec: str) -> str:
@@ -170,7 +174,7 @@ class RemoteDetector(Detector):
         wire.send_message(self._sock, header, arrays)
         reply, out = wire.recv_message(self._sock)
         if reply.get("type") == "error":
-            raise RuntimeError(f"detector server: {reply.get('message', '')}")
+            raise DetectorServerError(reply.get("message", ""))
         return reply, out
 
     def _call(self, header: dict[str, Any], arrays: dict[str, np.ndarray] | None = None
@@ -182,11 +186,14 @@ class RemoteDetector(Detector):
             self._busy = True
             try:
                 result = self._request(header, arrays)
-            except RuntimeError:
+            except DetectorServerError:
                 self._busy = False  # the server answered with an error: the stream is intact
                 raise
             except (wire.ProtocolError, ConnectionError, OSError) as exc:
-                status = self._proc.poll() if self._proc is not None else None
+                status = None
+                if self._proc is not None:  # a server that closed the stream is usually exiting
+                    with contextlib.suppress(subprocess.TimeoutExpired):
+                        status = self._proc.wait(timeout=2.0)
                 self._close()
                 code = f" (it exited with status {status})" if status is not None else ""
                 raise ConnectionError(f"detector server failed{code}: {exc}") from None
@@ -219,7 +226,7 @@ class RemoteDetector(Detector):
                     self._sock.shutdown(socket.SHUT_RDWR)
 
     def close(self) -> None:
-        with contextlib.suppress(OSError, wire.ProtocolError, ConnectionError, RuntimeError):
+        with contextlib.suppress(OSError, wire.ProtocolError, ConnectionError, DetectorServerError):
             if self._sock is not None and not self._busy:
                 self._request({"type": "close"})
         self._close()

@@ -46,7 +46,7 @@ __all__ = ["ADDRESS_ENV", "VERSION", "Frame", "ProtocolError", "connect", "liste
            "recv_message", "send_message", "serve"]
 
 
-class ProtocolError(RuntimeError):
+class ProtocolError(Exception):
     """The peer sent something this protocol does not allow (one-line message)."""
 
 
