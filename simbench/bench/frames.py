@@ -154,14 +154,23 @@ def bench_settle(suite_name: str, scenes: int = 20, seed: int = 0) -> str:
     return "\n".join(lines)
 
 
+_NULL_SERVER = ("import sys; sys.path.insert(0, sys.argv[1]); import numpy as np, wire\n"
+                "class Null:\n"
+                "    def detect(self, frame):\n"
+                "        return np.tile(np.r_[1.0, 0.05, 0.02, 0.02, np.eye(3).ravel(), 0, 0, 0.5, -1], (50, 1))\n"
+                "wire.serve(Null)\n")
+
+
 def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats: int = 3,
-                 threads: int = 1, seed: int = 0) -> str:
+                 threads: int = 1, seed: int = 0, sealed: bool = False) -> str:
     """Per-frame ``detect()`` time of each detector on the suite's initial wrist frames.
 
     Frames: scenes 1..``scenes`` of every track, trial 0 (rendered once, reused by every
     detector). Torch and BLAS run on ``threads`` threads, as one runner worker does. Per
     detector and track: median and max wall time over ``repeats`` calls per frame, and the
-    mean number of grasps returned.
+    mean number of grasps returned. With ``sealed``, each detector is also timed behind the
+    detector protocol (``--sealed``), and the protocol's own round trip is timed with a server
+    that returns 50 fixed grasps at once.
     """
     import torch
 
@@ -180,8 +189,20 @@ def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats
     h, w = next(iter(frames.values()))[0].depth.shape
     lines = [f"simbench bench detect — suite {suite.name}, scenes 1..{scenes} per track, {w}×{h}, "
              f"{threads} thread(s), {repeats} calls per frame",
-             f"  {'detector':<14} {'track':<12} {'median s':>9} {'max s':>7} {'grasps':>7}"]
-    for spec in detectors:
+             f"  {'detector':<18} {'track':<12} {'median s':>9} {'max s':>7} {'grasps':>7}"]
+    runs = [(spec, spec) for spec in detectors]
+    if sealed:
+        import shlex
+        import sys
+        from pathlib import Path
+
+        import simbench.protocol.wire as wire
+        from simbench.protocol.remote import sealed_spec
+
+        null = "exec:" + shlex.join([sys.executable, "-c", _NULL_SERVER, str(Path(wire.__file__).parent)])
+        runs = [r for spec in detectors for r in ((spec, spec), (f"{spec} sealed", sealed_spec(spec)))]
+        runs.append(("protocol only", null))
+    for label, spec in runs:
         det = get_detector(spec)
         for track, obs_list in frames.items():
             times, counts = [], []
@@ -193,6 +214,9 @@ def bench_detect(suite_name: str, detectors: list[str], scenes: int = 3, repeats
                     t0 = time.perf_counter()
                     counts.append(len(det.detect(obs)))
                     times.append(time.perf_counter() - t0)
-            lines.append(f"  {spec:<14} {track:<12} {np.median(times):>9.3f} {max(times):>7.3f} "
+            lines.append(f"  {label:<18} {track:<12} {np.median(times):>9.3f} {max(times):>7.3f} "
                          f"{np.mean(counts):>7.1f}")
+        close = getattr(det, "close", None)
+        if callable(close):
+            close()
     return "\n".join(lines)

@@ -150,7 +150,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from simbench.bench.frames import bench_detect
 
         print(bench_detect(args.suite, split_specs(args.detector), scenes=args.scenes or 3,
-                           repeats=args.repeats or 3))
+                           repeats=args.repeats or 3, sealed=args.sealed))
         return 0
     if args.what == "attempt":
         from simbench.bench.attempt import bench_attempt
@@ -310,6 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="detector for 'run' and 'attempt', comma list for 'detect' (default antipodal)")
     p.add_argument("--trials", type=_positive_int, default=2, help="trials per scene for 'run' and 'attempt' (default 2)")
     p.add_argument("--seed", type=int, default=0, help="episode seed for 'attempt' (default 0)")
+    p.add_argument("--sealed", action="store_true",
+                   help="'detect': also time each detector sealed, and the protocol's own round trip")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="W of 'run': 1 worker vs W (default: the CPU count)")
     p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")
