@@ -156,3 +156,24 @@ def test_sealed_run_matches_the_in_process_run(tmp_path: Path, monkeypatch) -> N
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["detector_info"]["sealed"] and all(s["sealed"] for s in manifest["sessions"])
     assert "sealed: the detector ran in its own process" in (out / "report.md").read_text()
+
+
+def test_a_run_with_a_crashing_server_completes(tmp_path: Path) -> None:
+    """Crashes become detector_error attempts; the episodes without one are those of a clean run."""
+    from runner_helpers import tables
+
+    suite = write_suite(tmp_path)
+    run(tiny_config(suite, detector=f"{FAULTY} ok"), tmp_path / "clean", workers=1)
+    result = run(tiny_config(suite, detector=f"{FAULTY} crash3"), tmp_path / "crash", workers=1)
+    assert result.finished == result.total == 4
+    (att_c, eps_c), (att_x, eps_x) = tables(tmp_path / "clean"), tables(tmp_path / "crash")
+    hit = att_x[att_x.outcome == "detector_error"]
+    assert len(hit) > 0 and hit.error.str.contains("exited with status 3").all()
+    keys = ["track", "scene", "trial"]
+    faulty = set(map(tuple, hit[keys].values))
+    same_c = eps_c[[tuple(k) not in faulty for k in eps_c[keys].values]].reset_index(drop=True)
+    same_x = eps_x[[tuple(k) not in faulty for k in eps_x[keys].values]].reset_index(drop=True)
+    assert len(same_c) >= 1
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(same_c, same_x)
