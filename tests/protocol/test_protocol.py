@@ -166,7 +166,7 @@ def test_a_run_with_a_crashing_server_completes(tmp_path: Path) -> None:
     run(tiny_config(suite, detector=f"{FAULTY} ok"), tmp_path / "clean", workers=1)
     result = run(tiny_config(suite, detector=f"{FAULTY} crash3"), tmp_path / "crash", workers=1)
     assert result.finished == result.total == 4
-    (att_c, eps_c), (att_x, eps_x) = tables(tmp_path / "clean"), tables(tmp_path / "crash")
+    (_, eps_c), (att_x, eps_x) = tables(tmp_path / "clean"), tables(tmp_path / "crash")
     hit = att_x[att_x.outcome == "detector_error"]
     assert len(hit) > 0 and hit.error.str.contains("exited with status 3").all()
     keys = ["track", "scene", "trial"]
