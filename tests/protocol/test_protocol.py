@@ -177,3 +177,16 @@ def test_a_run_with_a_crashing_server_completes(tmp_path: Path) -> None:
     import pandas as pd
 
     pd.testing.assert_frame_equal(same_c, same_x)
+
+
+def test_check_can_require_a_sealed_run(tmp_path: Path, monkeypatch) -> None:
+    from simbench.evaluation.gate import check_run, write_baseline
+
+    monkeypatch.setenv("PYTHONPATH", str(EXAMPLES))
+    sealed = tmp_path / "sealed"
+    run(tiny_config(write_suite(tmp_path)), sealed, workers=1, sealed=True)
+    write_baseline([reference_run()], tmp_path / "base.json")
+    assert not check_run(sealed, tmp_path / "base.json", require_sealed=True).failed
+    plain = check_run(reference_run(), tmp_path / "base.json", require_sealed=True)
+    assert plain.failed and plain.reason.startswith("the run is not sealed")
+    assert not check_run(reference_run(), tmp_path / "base.json").failed
