@@ -44,9 +44,11 @@ __all__ = [
     "Builtin",
     "UnknownDetectorError",
     "register",
+    "builtin_summaries",
     "detector_factory",
     "get_detector",
     "list_detectors",
+    "list_plugins",
     "parse_spec",
     "split_specs",
     "trainable",
@@ -57,22 +59,32 @@ ENTRY_POINT_GROUP = "simbench.detectors"
 
 @dataclass(frozen=True)
 class Builtin:
-    """Where a built-in detector lives: the module that registers it, and the module whose
-    ``add_train_command(tsub, name)`` adds ``simbench train NAME`` ("" for no training)."""
+    """Where a built-in detector lives: the module that registers it, the module whose
+    ``add_train_command(tsub, name)`` adds ``simbench train NAME`` ("" for no training), and
+    its one-line summary (the class docstring's first line; listed without importing it)."""
 
     module: str
     train: str = ""
+    summary: str = ""
 
 
 BUILTINS: dict[str, Builtin] = {
-    "oracle": Builtin("simbench.detectors.oracle.detector"),
-    "antipodal": Builtin("simbench.detectors.antipodal"),
-    "ga_grasp": Builtin("simbench.detectors.ga_grasp.detector", "simbench.detectors.ga_grasp.cli"),
-    "ggcnn": Builtin("simbench.detectors.planar.ggcnn", "simbench.detectors.planar.cli"),
-    "grconvnet": Builtin("simbench.detectors.planar.grconvnet", "simbench.detectors.planar.cli"),
-    "locnet": Builtin("simbench.detectors.locnet.detector", "simbench.detectors.locnet.cli"),
-    "hudr": Builtin("simbench.detectors.hudr.detector"),
-    "monodepth": Builtin("simbench.detectors.monodepth.detector", "simbench.detectors.monodepth.cli"),
+    "oracle": Builtin("simbench.detectors.oracle.detector",
+                         summary="Privileged oracle: analytic antipodal grasps on the true meshes, collision-checked."),
+    "antipodal": Builtin("simbench.detectors.antipodal",
+                         summary="Classical antipodal sampling on the depth cloud (GPD / Dex-Net style, no learning)."),
+    "ga_grasp": Builtin("simbench.detectors.ga_grasp.detector", "simbench.detectors.ga_grasp.cli",
+                         summary="GA-Grasp: RGB + depth + normal sparse U-Net, trained on simbench data."),
+    "ggcnn": Builtin("simbench.detectors.planar.ggcnn", "simbench.detectors.planar.cli",
+                         summary="GG-CNN: depth → Q/angle/width maps → top-down grasps (trained weights)."),
+    "grconvnet": Builtin("simbench.detectors.planar.grconvnet", "simbench.detectors.planar.cli",
+                         summary="GR-ConvNet: RGB-D → Q/angle/width maps → top-down grasps (trained weights)."),
+    "locnet": Builtin("simbench.detectors.locnet.detector", "simbench.detectors.locnet.cli",
+                         summary="LocNet + ViewAngleNet: location heatmap, view-angle classes, feasible grasp search."),
+    "hudr": Builtin("simbench.detectors.hudr.detector",
+                         summary="Yin et al.'s HUDR pipeline with a classical segmenter (no learning, no weights)."),
+    "monodepth": Builtin("simbench.detectors.monodepth.detector", "simbench.detectors.monodepth.cli",
+                         summary="RGB only: learned monocular depth (Tan et al.'s premise) -> antipodal grasps."),
 }
 _BUILTIN_MODULES = [b.module for b in BUILTINS.values()]
 REMOTE_PREFIXES = ("exec:", "remote:")  # a detector in another process (docs/protocol.md)
@@ -210,6 +222,11 @@ def split_specs(text: str) -> list[str]:
     return [s.strip() for s in out if s.strip()]
 
 
+def builtin_summaries() -> list[tuple[str, str]]:
+    """``(name, summary)`` of every built-in, sorted by name, importing none of them."""
+    return sorted((name, b.summary) for name, b in BUILTINS.items())
+
+
 def trainable() -> list[tuple[str, str]]:
     """``(name, train module)`` of every built-in with a ``simbench train`` command."""
     return [(name, b.train) for name, b in BUILTINS.items() if b.train]
@@ -260,9 +277,14 @@ def list_detectors() -> list[tuple[str, str]]:
     """
     _load_builtins()
     rows = [(n, _first_doc_line(_REGISTRY[n])) for n in sorted(_REGISTRY)]
+    return rows + [row for row in list_plugins() if row[0] not in _REGISTRY]
+
+
+def list_plugins() -> list[tuple[str, str]]:
+    """``(name, one-line description)`` of the installed entry-point plug-ins, sorted; one that
+    fails to load is listed with the error instead."""
+    rows = []
     for name, ep in sorted(_plugins().items()):
-        if name in _REGISTRY:
-            continue
         try:
             rows.append((name, _first_doc_line(ep.load())))
         except Exception as exc:  # noqa: BLE001 - listing must not die on one bad plugin

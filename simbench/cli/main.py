@@ -13,6 +13,7 @@ import os
 import sys
 from pathlib import Path
 
+from simbench import __version__
 from simbench.api.argtypes import nonneg_float as _nonneg_float
 from simbench.api.argtypes import nonneg_int as _nonneg_int
 from simbench.api.argtypes import positive_int as _positive_int
@@ -175,7 +176,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_detectors(args: argparse.Namespace) -> int:
     """List the registered detectors, or one detector's options."""
-    from simbench.api.registry import UnknownDetectorError, detector_factory, list_detectors
+    from simbench.api.registry import UnknownDetectorError, builtin_summaries, detector_factory, list_plugins
 
     if args.name:
         import dataclasses
@@ -193,7 +194,11 @@ def cmd_detectors(args: argparse.Namespace) -> int:
         for key, kind, default, doc in config_docs(config):  # type: ignore[arg-type]
             print(f"{key:<24} {kind:<18} {default!r:<14} {doc}")
         return 0
-    for name, description in list_detectors():
+    # Built-ins from the registry table (no detector module, torch or MuJoCo is imported),
+    # then installed plug-ins, which are loaded to read their docstrings.
+    builtins = builtin_summaries()
+    plugins = [row for row in list_plugins() if row[0] not in dict(builtins)]
+    for name, description in builtins + plugins:
         print(f"{name:<14} {description}")
     return 0
 
@@ -211,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="simbench",
         description="Benchmark robotic grasp detectors in MuJoCo (Panda + 2F-85, wrist RGB-D).",
     )
+    parser.add_argument("--version", action="version", version=f"simbench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("run", help="run the benchmark with a detector and print Table 4")

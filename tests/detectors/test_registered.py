@@ -47,3 +47,10 @@ def test_detect_on_a_rendered_frame(name: str) -> None:
     again = det.detect(obs).validate()
     assert len(first) > 0, f"{name} found no grasp on a table of 3 objects"
     np.testing.assert_array_equal(first.array, again.array)
+
+
+def test_registry_summaries_are_the_class_docstrings() -> None:
+    """`simbench detectors` lists built-ins from the registry table without importing them."""
+    from simbench.api.registry import builtin_summaries
+
+    assert builtin_summaries() == [(n, d) for n, d in list_detectors() if n in dict(builtin_summaries())]
