@@ -67,6 +67,10 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
             return _usage(str(exc))
         except KeyError as exc:
             return _usage(f"no such track or split in {root}: {exc}")
+    empty = sorted({r.track for r in results if r.views == 0})
+    if empty or not results:
+        return _usage(f"no views in split {args.split!r} of {', '.join(empty) or 'any track'} in {root}; "
+                      f"it has {_split_summary(root)}")
     print(format_table(results), end="")
     if args.out:
         rows = [{"detector": r.detector, "track": r.track, "views": r.views, "AP": r.ap(),
@@ -75,6 +79,18 @@ def cmd_eval_ap(args: argparse.Namespace) -> int:
                 for r in results]
         Path(args.out).write_text(json.dumps(rows, indent=1))
     return 0
+
+
+def _split_summary(root: Path) -> str:
+    """``transparent train 101-140, test 141-150; general ...`` from a dataset's split.json."""
+    info = json.loads((root / "split.json").read_text()) if (root / "split.json").is_file() else {}
+    parts = []
+    for track, splits in info.items():
+        if not isinstance(splits, dict):
+            continue
+        ranges = [f"{name} {min(s)}-{max(s)}" if s else f"{name} none" for name, s in splits.items()]
+        parts.append(f"{track} " + ", ".join(ranges))
+    return "; ".join(parts) or "no split.json"
 
 
 def add_dataset_commands(sub: Any) -> None:

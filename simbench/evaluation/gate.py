@@ -148,6 +148,8 @@ def write_baseline(run_dirs: Path | list[Path], out_file: Path) -> dict[str, Any
         if infos and _same_but_seed(manifest) != _same_but_seed(infos[0][1]):
             raise GateError(f"{d} has another configuration than {dirs[0]} (only the seed may differ)")
         infos.append((d, manifest))
+        if len(eps) == 0:
+            raise GateError(f"{d} has no episodes; a baseline over nothing would gate nothing")
         for track, c in track_counts(att, eps).items():
             into = pooled.setdefault(track, dict.fromkeys(COUNT_KEYS, 0))
             for k, v in c.items():

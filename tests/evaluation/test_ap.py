@@ -1,6 +1,7 @@
 """GraspNet-style AP: precision curve, selection rules, and sanity figures on tiny data."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -96,3 +97,10 @@ def test_eval_ap_cli(tiny: Path) -> None:
     bad = subprocess.run([sys.executable, "-m", "simbench.cli", "eval-ap", "--detector", "nope",
                           "--data", str(tiny)], check=False, capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "unknown detector" in bad.stderr
+    # A split without views is an error naming what the dataset has, never a table of 0.00.
+    split = json.loads((tiny / "split.json").read_text())["general"]
+    empty = next(s for s in ("train", "test") if not split.get(s))
+    none = subprocess.run([sys.executable, "-m", "simbench", "eval-ap", "--detector", "random", "--data", str(tiny),
+                           "--split", empty], check=False, capture_output=True, text=True, timeout=120)
+    assert none.returncode == 2 and none.stdout == "" and len(none.stderr.strip().splitlines()) == 1
+    assert f"no views in split {empty!r}" in none.stderr and "general" in none.stderr

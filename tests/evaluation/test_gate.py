@@ -379,3 +379,13 @@ def test_gate_passes_a_rerun_and_fails_a_broken_detector(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err.count("\n") == 1 and "FAIL: general success rate 0.0%" in captured.err
     assert "note: run and baseline differ in detector" in captured.out
+
+
+def test_a_baseline_of_an_empty_run_is_refused(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    write_parquet(attempts_frame([]), empty / "attempts.parquet")
+    write_parquet(episodes_frame([]), empty / "episodes.parquet")
+    (empty / "manifest.json").write_text(json.dumps({"episodes_total": 0, "sessions": []}))
+    with pytest.raises(GateError, match="has no episodes"):
+        write_baseline([empty], tmp_path / "b.json")
