@@ -53,7 +53,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     from simbench.evaluation.gate import GateError, check_run, config_note
 
     try:
-        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha, require_sealed=args.require_sealed)
+        result = check_run(Path(args.run), Path(args.baseline), alpha=args.alpha, require_sealed=args.require_sealed,
+                           allow_suite_change=args.allow_suite_change)
         note = config_note(Path(args.run), Path(args.baseline))
     except GateError as exc:
         raise UsageError(str(exc)) from None
@@ -268,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
     p.add_argument("--alpha", type=float, default=0.05,
                    help="false-alarm level of the whole gate, split over the tracks (default 0.05)")
+    p.add_argument("--allow-suite-change", action="store_true",
+                   help="compare a run whose suite content differs from the baseline's (a note is printed)")
     p.add_argument("--require-sealed", action="store_true",
                    help="also fail unless the detector ran sealed (--sealed, exec: or remote:) in every session")
     p.set_defaults(func=cmd_check)

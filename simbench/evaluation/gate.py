@@ -272,14 +272,22 @@ def sealed_run(manifest: dict[str, Any]) -> bool:
     return bool(sessions) and all(s.get("sealed") for s in sessions)
 
 
-def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05, require_sealed: bool = False) -> CheckResult:
+def check_run(run_dir: Path, baseline_path: Path, alpha: float = 0.05, require_sealed: bool = False,
+              allow_suite_change: bool = False) -> CheckResult:
     """The gate; ``failed`` on a significant drop of any test on any track, on any sim_error,
     or on an incomplete run, and with ``require_sealed`` on a run whose detector was not sealed.
-    Each test runs at ``alpha / (4 m)``, m = the baseline's tracks."""
+    Each test runs at ``alpha / (4 m)``, m = the baseline's tracks. A run of another suite
+    content than the baseline's is a :class:`GateError` unless ``allow_suite_change``: its
+    numbers answer another question."""
     if not 0.0 < alpha < 1.0:
         raise GateError(f"alpha must be in (0, 1), got {alpha}")
     baseline = load_baseline(baseline_path)
     att, eps, manifest = _load_run(run_dir)
+    theirs = baseline.get("run", {}).get("suite_config_hash")
+    mine = suite_digest(manifest)
+    if theirs and mine and theirs != mine and not allow_suite_change:
+        raise GateError(f"the run's suite ({mine}) is not the baseline's ({theirs}): renew the baseline "
+                        f"or pass --allow-suite-change")
     run = track_counts(att, eps)
     tracks = list(baseline["tracks"])
     missing = [t for t in tracks if t not in run]

@@ -207,6 +207,17 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _asset_digests(cfg: RunConfig) -> dict[str, str]:
+    """SHA-256 (16 hex) of what the results rest on: the robot model, the suite text, the weights."""
+    from simbench.world import robot
+
+    def digest(data: bytes) -> str:
+        return hashlib.sha256(data).hexdigest()[:16]
+
+    return {"robot_xml": digest(Path(robot.ROBOT_XML).read_bytes()) if Path(robot.ROBOT_XML).is_file() else "",
+            "suite": digest(cfg.suite_toml.encode()), "weights": cfg.detector_weights}
+
+
 def _write_atomic(path: Path, data: bytes | str) -> None:
     atomic_write(path, data, fsync=True)
 
@@ -264,6 +275,7 @@ def _manifest(cfg: RunConfig, info: dict[str, Any], suite_source: str) -> dict[s
         "tracks": list(cfg.tracks), "scenes": cfg.scenes, "trials": cfg.trials, "seed": cfg.seed,
         "episodes_total": len(cfg.episode_keys()),
         "versions": _versions(),
+        "assets": _asset_digests(cfg),
         "git_revision": _git_revision(),
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

@@ -15,10 +15,11 @@ deliberately weakened detector of the measurement in results/baselines/README.md
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
-from runner_helpers import run, tiny_config, write_suite
+from runner_helpers import reference_run, run, tiny_config, write_suite
 from scipy.stats import binom, hypergeom
 
 from simbench.api.detector import Detector
@@ -389,3 +390,21 @@ def test_a_baseline_of_an_empty_run_is_refused(tmp_path):
     (empty / "manifest.json").write_text(json.dumps({"episodes_total": 0, "sessions": []}))
     with pytest.raises(GateError, match="has no episodes"):
         write_baseline([empty], tmp_path / "b.json")
+
+
+def test_a_changed_suite_needs_allow_suite_change(tmp_path, capsys):
+    """A run whose suite content differs from the baseline's is refused in one line (exit 2);
+    ``--allow-suite-change`` compares anyway and says so."""
+    ref = reference_run()
+    assert main(["baseline", str(ref), "--out", str(tmp_path / "b.json")]) == 0
+    changed = tmp_path / "changed"
+    shutil.copytree(ref, changed)
+    manifest = json.loads((changed / "manifest.json").read_text())
+    manifest["config"]["hashed"]["suite"]["protocol"]["max_attempts_factor"] = 2.0  # another suite file
+    (changed / "manifest.json").write_text(json.dumps(manifest))
+    capsys.readouterr()
+    assert main(["check", str(changed), "--baseline", str(tmp_path / "b.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not the baseline's" in err and "--allow-suite-change" in err
+    assert main(["check", str(changed), "--baseline", str(tmp_path / "b.json"), "--allow-suite-change"]) == 0
+    assert "note: run and baseline differ in suite_config_hash" in capsys.readouterr().out
