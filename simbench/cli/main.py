@@ -40,6 +40,15 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_doctor(args: argparse.Namespace) -> int:
+    """Report what this machine can run, with a fix for each failure."""
+    from simbench.cli.doctor import doctor
+
+    report, status = doctor()
+    print(report)
+    return status
+
+
 def cmd_serve_detector(args: argparse.Namespace) -> int:
     """Serve a detector until killed (one instance per connection)."""
     from simbench.protocol.host import main as serve_main
@@ -247,6 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the detector in its own fresh interpreter behind the detector protocol, so it "
                         "provably sees only the frame (docs/protocol.md); privileged detectors refuse")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("doctor", help="check this machine: versions, CPUs, which offscreen GL backend renders "
+                                      "(egl, osmesa) and how fast, where assets and caches are; a fix per failure")
+    p.set_defaults(func=cmd_doctor)
 
     p = sub.add_parser("serve-detector", help="serve a detector over the detector protocol (for exec:/remote:)")
     p.add_argument("spec", help="a registered name, NAME[key=value;...], or module:Class")

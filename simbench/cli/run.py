@@ -60,12 +60,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Run the benchmark and print Table 4."""
     from simbench.api.config import DetectorConfigError
     from simbench.api.registry import UnknownDetectorError
+    from simbench.runtime.probe import describe_detector
     from simbench.runtime.progress import make_progress
     from simbench.runtime.run import (
         ConfigMismatchError,
         RunOptions,
         check_resumable,
-        describe_detector,
         run_benchmark,
     )
     from simbench.runtime.scheduler import RunError, ray_available

@@ -16,7 +16,6 @@ and not how they are computed (workers, backend, video, the directory).
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -33,10 +32,10 @@ from typing import Any
 
 import pandas as pd
 
-from simbench.api.weights import weights_digest
 from simbench.evaluation.report import PRIVILEGED_LABEL, SEALED_LABEL, render_report
 from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.files import atomic_path, atomic_write
+from simbench.runtime.probe import DetectorInfo, describe_detector, worker_detector
 from simbench.runtime.progress import PlainProgress, Progress
 from simbench.runtime.scheduler import RunCallbacks, RunStats, run_episodes
 from simbench.runtime.store import (
@@ -50,13 +49,11 @@ from simbench.world.suite import Suite, parse_suite
 
 __all__ = [
     "ConfigMismatchError",
-    "DetectorInfo",
     "RunConfig",
     "RunOptions",
     "RunResult",
     "check_resumable",
     "config_from_manifest",
-    "describe_detector",
     "load_manifest",
     "run_benchmark",
     "sorted_tables",
@@ -103,62 +100,6 @@ class RunConfig:
     def config_hash(self) -> str:
         text = json.dumps(self.hashed(), sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@dataclass(frozen=True)
-class DetectorInfo:
-    """What the driver learns by building the detector once, before any worker starts."""
-
-    name: str
-    needs_privileged: bool
-    cls: str  # module.Class
-    weights: str  # weights_digest, "" without weights
-    config: dict[str, Any] | None  # the resolved Config as JSON data; None when the class has none
-    sealed: bool = False  # it runs in its own process behind the detector protocol
-    server: dict[str, Any] | None = None  # what that server reported (name, version, pid)
-
-    def apply(self, cfg: RunConfig) -> RunConfig:
-        """``cfg`` with this detector's weights digest and resolved config, both hashed."""
-        text = json.dumps(self.config, sort_keys=True) if self.config is not None else ""
-        return dataclasses.replace(cfg, detector_weights=self.weights, detector_config=text)
-
-    def manifest(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"name": self.name, "needs_privileged": self.needs_privileged, "class": self.cls}
-        if self.config is not None:
-            out["config"] = self.config
-        if self.sealed:
-            out["sealed"] = True
-            out["server"] = self.server
-        return out
-
-
-def worker_detector(spec: str, sealed: bool) -> str:
-    """The spec the workers build: ``spec`` itself, or with ``sealed`` served by a fresh
-    interpreter (``exec:`` and ``remote:`` specs are sealed already)."""
-    from simbench.protocol.remote import sealed_spec
-
-    return sealed_spec(spec) if sealed else spec
-
-
-def describe_detector(spec: str, sealed: bool = False) -> DetectorInfo:
-    """Build the detector of ``spec`` once (fails here on a bad spec, missing weights, a
-    privileged detector asked to run sealed...) and describe it; workers build their own."""
-    from simbench.api.config import config_dict
-    from simbench.api.registry import REMOTE_PREFIXES, get_detector
-
-    det = get_detector(worker_detector(spec, sealed))
-    try:
-        config = getattr(det, "config", None)
-        remote = spec.startswith(REMOTE_PREFIXES) or sealed
-        return DetectorInfo(name=getattr(det, "name", spec),
-                            needs_privileged=bool(getattr(det, "needs_privileged", False)),
-                            cls=f"{type(det).__module__}.{type(det).__qualname__}", weights=weights_digest(det),
-                            config=config_dict(config) if dataclasses.is_dataclass(config) else None,
-                            sealed=remote, server=getattr(det, "server", None) if remote else None)
-    finally:
-        close = getattr(det, "close", None)
-        if callable(close):
-            close()  # a served detector's process is not left behind
 
 
 @dataclass(frozen=True)
