@@ -10,7 +10,7 @@
 # GraspNet AP on the test split with the detector's default inference, into WORK/ap_test.{md,json}
 # (results/ga_grasp/ap_test*.{md,json} hold those of the two committed seeds, the seed-0 file
 # with the shipped and session-5 weights evaluated alongside). The shipped network
-# (policies/ga_grasp/) is not one of these: it had three stages (its model card).
+# (simbench/policies/ga_grasp/) is not one of these: it had three stages (its model card).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${DATA:-data/table4-grasp}"

@@ -2,7 +2,7 @@
 
     python experiments/gate_aa_power.py runs/ci_aa/seed* [--draws 400] [--out FILE.md]
 
-Each RUN is `antipodal` on `results/baselines/ci_suite.toml` (4 scenes x 2 trials per track)
+Each RUN is `antipodal` on `simbench/scenes/ci.toml` (4 scenes x 2 trials per track)
 with its own seed. A CI run of size m (m seeds' worth of episodes: `--trials 2m`) is
 emulated by pooling m of those runs: every episode of the suite is a function of (scene,
 trial, seed), so m two-trial runs of other seeds are distributed exactly as one 2m-trial run.

@@ -11,10 +11,10 @@ cd "$(dirname "$0")/.."
 work="${1:-runs/ci_aa}"
 runs=()
 for seed in $(seq 0 23); do
-  simbench run --detector antipodal --suite results/baselines/ci_suite.toml --scenes 4 --trials 2 \
+  simbench run --detector antipodal --suite ci --scenes 4 --trials 2 \
     --seed "$seed" --out "$work/seed$seed" > /dev/null
   runs+=("$work/seed$seed")
 done
-simbench baseline "${runs[@]}" --out results/baselines/antipodal-ci.json
+simbench baseline "${runs[@]}" --out simbench/baselines/antipodal-ci.json
 python experiments/gate_aa_power.py "${runs[@]}"
 echo "runs kept in $work"

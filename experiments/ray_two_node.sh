@@ -27,7 +27,7 @@ print(f"cluster: {len(nodes)} alive nodes, CPUs {[n['Resources'].get('CPU') for 
 ray.shutdown()
 PY
 echo "== simbench run --backend ray --ray-address 127.0.0.1:$head_port --workers 2"
-simbench run --detector antipodal --suite results/baselines/ci_suite.toml --scenes 4 --trials 2 --seed 0 \
+simbench run --detector antipodal --suite ci --scenes 4 --trials 2 --seed 0 \
   --backend ray --ray-address 127.0.0.1:$head_port --workers 2 --out "$out/cluster" > "$out/run.log" 2>&1 &
 run_pid=$!
 # Kill the second node's raylet once a few episodes are stored (the run is then mid-way).
@@ -45,7 +45,7 @@ echo "== run exit status $rc"
 grep -v "^\[" "$out/run.log" | tail -3
 grep -i "died\|retr\|lost" "$out/run.log" | head -5
 echo "== local reference run (2 workers)"
-simbench run --detector antipodal --suite results/baselines/ci_suite.toml --scenes 4 --trials 2 --seed 0 \
+simbench run --detector antipodal --suite ci --scenes 4 --trials 2 --seed 0 \
   --workers 2 --out "$out/local" > "$out/local.log" 2>&1
 python experiments/behaviour_digest.py "$out/cluster" "$out/local" | sed "s|$out/||"
 a=$(python experiments/behaviour_digest.py "$out/cluster" | cut -d' ' -f1)

@@ -1,7 +1,7 @@
-"""Where shipped detector weights live: ``policies/<detector>/`` at the repository root.
+"""Where shipped detector weights live: ``simbench/policies/<detector>/``, inside the package.
 
-Like ``scenes/`` (suites) and ``assets/`` (robot model), weights are files of this repository
-authored here — trained by ``simbench train <model>`` and committed with a model card — never
+Like ``simbench/scenes/`` (suites) and ``simbench/assets/`` (robot model), weights are files of
+this repository, packaged with it (:mod:`simbench.resources`), authored here — trained by ``simbench train <model>`` and committed with a model card — never
 downloaded. A detector loads ``policy_path(name)`` by default and accepts another path as an
 constructor keyword (``weights=PATH``; e.g. a ``module:Class`` plug-in subclass).
 """
@@ -12,9 +12,11 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
+from simbench.resources import package_path
+
 __all__ = ["POLICIES_DIR", "MissingWeightsError", "policy_path", "weights_digest"]
 
-POLICIES_DIR: Path = Path(__file__).resolve().parents[2] / "policies"
+POLICIES_DIR: Path = package_path("policies")
 
 
 class MissingWeightsError(FileNotFoundError):
@@ -22,7 +24,7 @@ class MissingWeightsError(FileNotFoundError):
 
 
 def policy_path(detector: str, filename: str = "model.pt") -> Path:
-    """Path of ``policies/<detector>/<filename>``; raises :class:`MissingWeightsError` if absent."""
+    """Path of ``simbench/policies/<detector>/<filename>``; raises :class:`MissingWeightsError` if absent."""
     path = POLICIES_DIR / detector / filename
     if not path.is_file():
         raise MissingWeightsError(

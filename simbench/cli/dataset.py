@@ -100,7 +100,7 @@ def add_dataset_commands(sub: Any) -> None:
     dsub = p.add_subparsers(dest="dataset_command", required=True, metavar="ACTION",
                             parser_class=type(p))
     g = dsub.add_parser("generate", help="settle scenes, label grasps, render V views each (resumable)")
-    g.add_argument("--suite", default="table4", help="suite name in scenes/ or a TOML path (default table4)")
+    g.add_argument("--suite", default="table4", help="suite name in simbench/scenes/ or a TOML path (default table4)")
     g.add_argument("--track", default="all", help="a track of the suite, or all (default all)")
     g.add_argument("--scenes", type=_positive_int, default=50, help="scenes per track (default 50)")
     g.add_argument("--first-scene", type=_positive_int, default=101,

@@ -71,6 +71,13 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(line)
     if note:
         print(note)
+    if args.summary:  # markdown for a CI job summary ($GITHUB_STEP_SUMMARY)
+        verdict = "FAIL" if result.failed else "pass"
+        rows = [f"| {ln.split(' ', 1)[0]} | {ln.split(' ', 1)[1]} |" for ln in result.lines]
+        text = "\n".join([f"## simbench check: {verdict}", "", result.reason, "", "| | test |", "|---|---|", *rows]
+                          + (["", note] if note else [])) + "\n"
+        with open(args.summary, "a") as fh:
+            fh.write(text)
     if result.failed:
         print(f"simbench check: FAIL: {result.reason}", file=sys.stderr)
         return 1
@@ -233,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--detector", default=None,
                    help="registered name (see `simbench detectors`), an entry point, or module:Class (required "
                         "unless --resume)")
-    p.add_argument("--suite", default=None, help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--suite", default=None, help="suite name in simbench/scenes/ or a path to a suite TOML (default table4)")
     p.add_argument("--track", default=None, help="a track of the suite, or all (default all)")
     p.add_argument("--scenes", type=_positive_int, default=None, help="scenes per track (default 7)")
     p.add_argument("--trials", type=_positive_int, default=None, help="clear-the-table episodes per scene (default 1)")
@@ -271,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
                                         "episodes, cleared, placed, objects, sim_error episodes) from a run, "
                                         "or several runs of one configuration with other seeds, pooled")
     p.add_argument("runs", nargs="+", metavar="RUN", help="run directories (only their seeds may differ)")
-    p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. results/baselines/NAME.json)")
+    p.add_argument("--out", required=True, help="baseline JSON file to write (e.g. simbench/baselines/NAME.json)")
     p.set_defaults(func=cmd_baseline)
 
     p = sub.add_parser("check", help="CI regression gate: exit 1 when, on a track, a run's success rate, "
@@ -279,9 +286,13 @@ def build_parser() -> argparse.ArgumentParser:
                                      "below a baseline's (one-sided, Bonferroni over 4 tests x tracks), or "
                                      "the run has a sim_error or failed or missing episodes")
     p.add_argument("run", help="run directory")
-    p.add_argument("--baseline", required=True, help="baseline JSON written by `simbench baseline`")
+    p.add_argument("--baseline", required=True,
+                   help="baseline JSON written by `simbench baseline`, or a packaged one by name (antipodal-ci)")
     p.add_argument("--alpha", type=float, default=0.05,
                    help="false-alarm level of the whole gate, split over the tracks (default 0.05)")
+    p.add_argument("--summary", default=None, metavar="FILE",
+                   help="also append the verdict and the per-test table as markdown to FILE "
+                        "(e.g. $GITHUB_STEP_SUMMARY)")
     p.add_argument("--allow-suite-change", action="store_true",
                    help="compare a run whose suite content differs from the baseline's (a note is printed)")
     p.add_argument("--require-sealed", action="store_true",
@@ -309,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("scene", help="write rgb.png, depth.png/.npy, scene.xml/.mjb and qpos.npy of one trial")
-    p.add_argument("--suite", default="table4", help="suite name in scenes/ or a path to a suite TOML (default table4)")
+    p.add_argument("--suite", default="table4", help="suite name in simbench/scenes/ or a path to a suite TOML (default table4)")
     p.add_argument("--track", default="transparent", help="track of the suite (default transparent)")
     p.add_argument("--scene", type=_positive_int, default=1, help="scene index, 1-based (default 1)")
     p.add_argument("--trial", type=_nonneg_int, default=0, help="trial index (default 0)")

@@ -1,6 +1,6 @@
 """2F-85 gripper commands and observations: opening, close-until-stall, what is in the hand.
 
-The model's gripper (``assets/robot/panda_2f85.xml``) is a position servo on the ``opening``
+The model's gripper (``simbench/assets/robot/panda_2f85.xml``) is a position servo on the ``opening``
 tendon (q_left + q_right = pad separation) with a 100 N force limit; the finger drive's
 damping makes its free speed 0.1 m/s. Closing ramps the command down at the 2F-85's speed
 until the pads stall on something, then commands 0 so the servo squeezes at its force limit,

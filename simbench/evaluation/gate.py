@@ -47,6 +47,7 @@ from scipy.stats import binom
 
 from simbench.evaluation.metrics import GateResult, counted_attempts, drop_gate
 from simbench.evaluation.tables import read_attempts, read_episodes
+from simbench.resources import package_path
 
 __all__ = [
     "CheckResult",
@@ -55,6 +56,7 @@ __all__ = [
     "attempts_rate_gate",
     "check_run",
     "load_baseline",
+    "baseline_path",
     "sealed_run",
     "suite_digest",
     "track_counts",
@@ -165,9 +167,18 @@ def write_baseline(run_dirs: Path | list[Path], out_file: Path) -> dict[str, Any
     return baseline
 
 
+def baseline_path(name_or_path: str | Path) -> Path:
+    """A baseline file: a path, or the name of one shipped in the package (``antipodal-ci``)."""
+    path = Path(name_or_path)
+    if path.is_file() or path.suffix:
+        return path
+    packaged = package_path("baselines", f"{name_or_path}.json")
+    return packaged if packaged.is_file() else path
+
+
 def load_baseline(path: Path) -> dict[str, Any]:
     """Read a ``simbench-baseline/2`` file; a one-line :class:`GateError` for anything else."""
-    path = Path(path)
+    path = baseline_path(path)
     try:
         data = json.loads(path.read_text())
     except FileNotFoundError:

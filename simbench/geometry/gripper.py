@@ -5,7 +5,7 @@ z = x × y, grasp centre ``t`` at the origin, fingertips at ``x = depth``. Writi
 ``u = x − depth`` (u ≤ 0 behind the fingertips) and ``o = min(width + clearance, max_opening)``
 for the pre-shaped opening (the executor opens to width + 0.02 before approaching), the
 gripper is a union of boxes, in the spirit of GraspNet's gripper model (Fang et al. 2020,
-finger boxes + palm box) but sized from ``assets/robot/panda_2f85.xml``:
+finger boxes + palm box) but sized from ``simbench/assets/robot/panda_2f85.xml``:
 
 - two fingers   u ∈ [−finger_length, 0],  |y| ∈ [o/2, o/2 + finger_thickness],
                 |z| ≤ finger_width/2   (pad 8 mm + finger link 12 mm thick, 25 mm wide);
@@ -56,7 +56,7 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class GripperGeometry:
-    """2F-85 dimensions in metres (defaults from ``assets/robot/panda_2f85.xml``).
+    """2F-85 dimensions in metres (defaults from ``simbench/assets/robot/panda_2f85.xml``).
 
     The MJCF measures along the hand's z (approach) from the flange: fingertips at 0.150,
     pads 0.115–0.150 (so ``pad_length`` 0.035), finger links 0.080–0.150, palm plate

@@ -40,8 +40,10 @@ CACHE_STATS = CacheStats()
 
 
 def cache_root() -> Path:
-    """``$SIMBENCH_CACHE`` if set, else ``~/.cache/simbench``."""
-    return Path(os.environ.get("SIMBENCH_CACHE", "~/.cache/simbench")).expanduser()
+    """``$SIMBENCH_CACHE`` if set, else ``$XDG_CACHE_HOME/simbench``, else ``~/.cache/simbench``."""
+    if os.environ.get("SIMBENCH_CACHE"):
+        return Path(os.environ["SIMBENCH_CACHE"]).expanduser()
+    return Path(os.environ.get("XDG_CACHE_HOME") or "~/.cache").expanduser() / "simbench"
 
 
 def cache_key(namespace: str, payload: Mapping[str, Any], *blobs: bytes) -> str:

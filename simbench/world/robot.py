@@ -1,6 +1,6 @@
 """The Panda + Robotiq 2F-85 + wrist camera model: file path, names, home pose, helpers.
 
-The MJCF lives in ``assets/robot/panda_2f85.xml`` (see its header for the sources of all
+The MJCF lives in ``simbench/assets/robot/panda_2f85.xml`` (see its header for the sources of all
 numbers). Frames used across simbench:
 
 - ``flange`` site: the Panda flange (link7 frame + 0.107 m along z).
@@ -24,9 +24,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-# Editable install / clean clone: the package sits at <repo>/simbench/world/robot.py and the
-# assets at <repo>/assets, so the path is resolved relative to this file.
-ASSETS_DIR: Path = Path(__file__).resolve().parents[2] / "assets"
+from simbench.resources import package_path
+
+ASSETS_DIR: Path = package_path("assets")
 ROBOT_XML: Path = ASSETS_DIR / "robot" / "panda_2f85.xml"
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))

@@ -2,7 +2,7 @@
 
 A *scene* is a fixed object set drawn from (suite, track, scene index); its model is built
 once and reused by every trial, which only re-lays the objects out (``layout.py``). The model
-is composed with ``mujoco.MjSpec`` starting from the robot's MJCF (``assets/robot/``), so the
+is composed with ``mujoco.MjSpec`` starting from the robot's MJCF (``simbench/assets/robot/``), so the
 robot's names (``joint1``… ``tcp``, ``wrist``) stay unprefixed and objects are ``obj0``….
 
 Geom groups follow docs/ARCHITECTURE.md: 0 static scene, 1 visuals, 2 transparent visuals,

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from simbench.api.materials import MATERIAL_KINDS
+from simbench.resources import package_path
 
-SUITES_DIR = Path(__file__).resolve().parents[2] / "scenes"
+SUITES_DIR = package_path("scenes")
 
 
 class SuiteError(ValueError):
@@ -202,7 +203,7 @@ def _track(name: str, data: dict[str, Any]) -> TrackConfig:
 
 
 def load_suite(name_or_path: str | Path) -> Suite:
-    """Load a suite by name (``table4`` -> ``scenes/table4.toml``) or by path."""
+    """Load a suite by name (``table4`` -> ``simbench/scenes/table4.toml``) or by path."""
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         path = SUITES_DIR / f"{name_or_path}.toml"

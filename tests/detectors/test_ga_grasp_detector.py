@@ -1,4 +1,4 @@
-"""The shipped GA-Grasp detector (policies/ga_grasp/model.pt) on real rendered wrist frames."""
+"""The shipped GA-Grasp detector (simbench/policies/ga_grasp/model.pt) on real rendered wrist frames."""
 
 from __future__ import annotations
 

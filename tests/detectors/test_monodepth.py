@@ -145,7 +145,7 @@ def test_shipped_weights_predict_depth_on_rendered_frames() -> None:
     model = load_depth_model(policy_path("monodepth"))
     obs = rendered_frame("general", 1)
     pred = predict_depth(model, obs.rgb, obs.K, obs.world_T_cam)
-    # Measured with the shipped weights (111 steps, policies/monodepth/model_card.md):
+    # Measured with the shipped weights (111 steps, simbench/policies/monodepth/model_card.md):
     # opaque objects AbsRel 0.048, 32 % of pixels within 1 cm (the sensor: 0.002, 97 %).
     rel, cm = _object_error(pred.depth, obs, {"general", "glossy"})
     assert rel < 0.07 and cm > 0.2, (rel, cm)

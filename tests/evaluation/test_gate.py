@@ -1,7 +1,7 @@
 """The regression gate: ``simbench baseline`` / ``simbench check``.
 
 Fabricated run directories test the decisions against a baseline pooled from a healthy run at
-11 seeds (the shape of results/baselines/antipodal-ci.json): the healthy run passes, and a
+11 seeds (the shape of simbench/baselines/antipodal-ci.json): the healthy run passes, and a
 detector that always abstains, diverging physics, abstention on half the attempts (success
 rate unchanged) and halved completion (success rate and attempts unchanged) fail it; others
 test Bonferroni over tests and tracks, incomplete runs and bad input (a format-1 baseline

@@ -7,7 +7,7 @@ Simplified: width multiplier 0.25 (1.9 M parameters) trained for 12,250 CPU step
 GSNet cylinder grouping in the head instead of EconomicGrasp's focal module; sparser labels
 (24 views per point), spread to network views within 15°; simbench inference post-processing
 (depth-hole filling, widths re-measured on the observed cloud).
-Weights and card: policies/ga_grasp/model.pt and policies/ga_grasp/model_card.md,
+Weights and card: simbench/policies/ga_grasp/model.pt and simbench/policies/ga_grasp/model_card.md,
 docs/detectors/ga_grasp.md.
 
 - :mod:`~simbench.detectors.ga_grasp.targets`: network input and training targets of one view;

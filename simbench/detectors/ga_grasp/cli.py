@@ -103,7 +103,7 @@ def add_train_command(tsub: Any, name: str = "ga_grasp") -> None:
                    help="one-hot angle/depth CE targets (the argmax cell) instead of the score-weighted ones")
     g.add_argument("--init", default=None, metavar="MODEL_PT",
                    help="start a fresh run from these weights: tensors of matching name and shape are copied, "
-                        "the rest start fresh (e.g. policies/ga_grasp/model.pt)")
+                        "the rest start fresh (e.g. simbench/policies/ga_grasp/model.pt)")
     g.add_argument("--track-repeat", default=None, metavar="TRACK=N,...",
                    help="list a track's views N times per epoch (oversampling, e.g. transparent=2; default all once)")
     g.add_argument("--grouping", default="cylinder", choices=["cylinder", "none"],

@@ -36,7 +36,7 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
 The step-3/4 settings were chosen on training scenes 101–110 (2 views each, `simbench eval-ap
 --split train --max-scenes 10 --max-views 2`), never on the test split: docs/detectors/ga_grasp.md.
 
-Weights: ``policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
+Weights: ``simbench/policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
 or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
 """
 
@@ -83,7 +83,7 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[GAGraspNet, tuple
 class GAGraspDetectorConfig:
     """Options of :class:`GAGraspDetector` (``ga_grasp[key=value;...]``); steps as in the module doc."""
 
-    weights: str | None = option(None, "model.pt to load (default policies/ga_grasp/model.pt)")
+    weights: str | None = option(None, "model.pt to load (default simbench/policies/ga_grasp/model.pt)")
     per_seed: int = option(4, "best (angle, depth) cells decoded per seed (step 2)")
     top_k: int = option(100, "grasps returned after NMS (step 6)")
     min_score: float = option(0.0, "grasps scoring at or below this are dropped")

@@ -5,7 +5,7 @@ Deep Learning" (docs/references.md key ``Chu et al.``), with its feasible grasp 
 Inputs: RGB, noisy depth, K, world_T_cam; not privileged.
 Simplified: one 0.4 M-parameter U-Net with two heads on 80 × 60 RGB-D blocks (+ normals),
 trained from scratch on a CPU (the paper: two ResNet-50 FPN nets, ImageNet-pretrained).
-Weights and card: policies/locnet/model.pt and policies/locnet/model_card.md,
+Weights and card: simbench/policies/locnet/model.pt and simbench/policies/locnet/model_card.md,
 docs/detectors/locnet.md.
 
 Modules: ``targets`` (input + training targets), ``net`` (encoder-decoder CNN), ``data``

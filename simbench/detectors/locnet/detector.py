@@ -9,7 +9,7 @@ Sees ``obs.rgb``, ``obs.depth`` (noisy), ``obs.K`` and ``obs.world_T_cam`` only:
 3. :func:`simbench.detectors.locnet.search.feasible_grasp_search` turns them into collision-free,
    non-empty grasps (paper widths and depth offsets, grasp NMS).
 
-Weights: ``policies/locnet/model.pt`` (``simbench.api.weights.policy_path``) unless
+Weights: ``simbench/policies/locnet/model.pt`` (``simbench.api.weights.policy_path``) unless
 ``weights=PATH`` is given; they are trained by ``simbench train locnet``.
 """
 
@@ -48,7 +48,7 @@ class LocNetDetectorConfig:
     """Options of :class:`LocNetDetector` (``locnet[key=value;...]``, search knobs dotted:
     ``locnet[search.threshold=0.2]``)."""
 
-    weights: str | None = option(None, "model.pt to load (default policies/locnet/model.pt)")
+    weights: str | None = option(None, "model.pt to load (default simbench/policies/locnet/model.pt)")
     threads: int | None = option(1, "torch threads inside detect (None or 0: unchanged)")
     search: SearchParams = option(SearchParams(), "the feasible grasp search on the network outputs")
 

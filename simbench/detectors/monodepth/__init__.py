@@ -7,7 +7,7 @@ not privileged.
 Simplified: one small U-Net trained from scratch (the paper: DPT + iDisc), the second estimate
 is the mirrored image; the paper's attention fusion and VoteGrasp are not implemented — the
 classical ``antipodal`` detector runs on the predicted cloud.
-Weights and card: policies/monodepth/model.pt and policies/monodepth/model_card.md,
+Weights and card: simbench/policies/monodepth/model.pt and simbench/policies/monodepth/model_card.md,
 docs/detectors/monodepth.md.
 
 - :mod:`geometry`: camera-geometry inputs (table-plane depth prior, resolution changes);

@@ -43,7 +43,7 @@ __all__ = ["MonoDepthConfig", "MonoDepthDetector"]
 class MonoDepthConfig:
     """Options of :class:`MonoDepthDetector` (``monodepth[key=value;...]``)."""
 
-    weights: str | None = option(None, "model.pt to load (default policies/monodepth/model.pt)")
+    weights: str | None = option(None, "model.pt to load (default simbench/policies/monodepth/model.pt)")
     tau: float = option(DEFAULT_TAU_M, "refinement threshold between the two depth estimates (m)")
     table_z: float = option(0.0, "world height of the table plane, the depth prior (m)")
     threads: int | None = option(None, "torch threads inside detect (None or 0: unchanged)")

@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m simbench.detectors.monodepth.evaluate", description=__doc__.split("\n")[0])
     ap.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
     ap.add_argument("--split", default="test", choices=["train", "test", "all"], help="split (default test)")
-    ap.add_argument("--weights", default=None, help="model.pt (default: the shipped policies/monodepth/model.pt)")
+    ap.add_argument("--weights", default=None, help="model.pt (default: the shipped simbench/policies/monodepth/model.pt)")
     ap.add_argument("--tau", type=float, default=DEFAULT_TAU_M, help=f"refinement threshold τ, m (default {DEFAULT_TAU_M})")
     ap.add_argument("--tracks", default=None, help="comma list of tracks (default all)")
     ap.add_argument("--max-views", type=int, default=None, help="score at most N views, spread over the split")

@@ -2,7 +2,7 @@
 
 A monocular network cannot know metric scale from pixels alone; a robot does know its
 camera pose (``world_T_cam``, from the arm's kinematics) and its table (a workcell
-constant; table4: the plane z = 0, ``scenes/table4.toml``). The depth at which pixel
+constant; table4: the plane z = 0, ``simbench/scenes/table4.toml``). The depth at which pixel
 (u, v) would meet the table plane ``z_w = h`` is exact:
 
     ray  r = R_wc K⁻¹ [u, v, 1]ᵀ  (world direction of unit camera z-depth)

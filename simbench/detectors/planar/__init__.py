@@ -6,7 +6,7 @@ on GraspNet data in the AAU handover thesis (docs/references.md keys ``GG-CNN``,
 Inputs: ``ggcnn`` noisy depth and K; ``grconvnet`` RGB, noisy depth and K; not privileged.
 Simplified: trained for minutes on a CPU on simbench's dataset (planar grasps from 6-DoF
 labels within 30° of the optical axis); the centre 480² square resized; GR-ConvNet at C = 16.
-Weights and card: policies/ggcnn/model.pt, policies/grconvnet/model.pt and the
+Weights and card: simbench/policies/ggcnn/model.pt, simbench/policies/grconvnet/model.pt and the
 model_card.md beside each; docs/detectors/ggcnn.md, docs/detectors/grconvnet.md.
 
 Modules, one job each:

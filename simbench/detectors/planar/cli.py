@@ -58,7 +58,7 @@ def add_train_command(tsub: Any, name: str) -> None:
             continue
         p = tsub.add_parser(model, help=text)
         p.add_argument("--data", required=True, help="dataset folder written by `simbench dataset generate`")
-        p.add_argument("--out", required=True, help=f"output folder, e.g. policies/{model}/ (rerun to resume)")
+        p.add_argument("--out", required=True, help=f"output folder, e.g. simbench/policies/{model}/ (rerun to resume)")
         p.add_argument("--steps", type=positive_int, default=400, help="total optimiser steps (default 400)")
         p.add_argument("--batch-size", type=positive_int, default=None,
                        help=f"views per step (default {DEFAULT_BATCH[model]})")

@@ -45,7 +45,7 @@ def load_net(path: Path | str) -> tuple[torch.nn.Module, NetConfig]:
 class PlanarConfig:
     """Options of the planar detectors (``ggcnn[key=value;...]``, ``grconvnet[...]``)."""
 
-    weights: str | None = option(None, "model.pt to load (default policies/<name>/model.pt)")
+    weights: str | None = option(None, "model.pt to load (default simbench/policies/<name>/model.pt)")
     threshold: float = option(0.1, "lowest quality-map peak taken as a grasp")
     min_distance: int = option(5, "fewest crop pixels between two peaks")
     max_grasps: int = option(50, "most grasps returned, best first")

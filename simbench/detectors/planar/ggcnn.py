@@ -2,7 +2,7 @@
 
 A 300 × 300 crop of the noisy depth → per-pixel quality, angle and width maps → Q peaks →
 top-down grasps along the camera's optical axis (simbench/detectors/planar/, docs/detectors/ggcnn.md).
-Loads ``policies/ggcnn/model.pt`` by default, or ``weights=PATH``. Reads only depth and K.
+Loads ``simbench/policies/ggcnn/model.pt`` by default, or ``weights=PATH``. Reads only depth and K.
 """
 from __future__ import annotations
 

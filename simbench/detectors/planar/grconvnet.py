@@ -2,7 +2,7 @@
 
 A 224 × 224 RGB-D crop → generative residual conv net → quality, angle and width maps → Q
 peaks → top-down grasps along the camera's optical axis (simbench/detectors/planar/,
-docs/detectors/grconvnet.md). Loads ``policies/grconvnet/model.pt`` by default, or
+docs/detectors/grconvnet.md). Loads ``simbench/policies/grconvnet/model.pt`` by default, or
 ``weights=PATH``. Reads only RGB, depth and K.
 """
 from __future__ import annotations
