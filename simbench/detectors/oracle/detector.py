@@ -4,7 +4,7 @@ It is the ceiling of the benchmark: a failure with the oracle is a harness (robo
 executor) failure, not a detection failure. For every object, in the world frame:
 
 1. frames: approaches straight down and tilted 15°/30° toward four azimuths, twelve closing
-   angles over 180° (:mod:`antipodal_sampling`), about the centre of the object's box;
+   angles over 180° (:mod:`simbench.geometry.antipodal`), about the centre of the object's box;
 2. lines ∥ the closing axis at pad-centre levels every 7.5 mm below the object's top and at
    z' ∈ {−8, 0, 8} mm are cut with the mesh (2-D point-in-triangle tests in the plane ⊥ y).
    Consecutive hits alternate between surfaces facing −y and +y: any pair (−, +) no wider
