@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GA-Grasp: the seed 000 Table 3 modality ablation with one budget.
+# GA-Grasp: GA-Grasp's Table 3 modality ablation (docs/references.md) with one budget.
 #
 # Trains three GA-Grasp networks from scratch on the train split of DATA (default
 # data/table4-grasp, made by `simbench dataset generate --suite table4 --track all --scenes 50

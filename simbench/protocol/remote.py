@@ -46,8 +46,10 @@ CONNECT_TIMEOUT_S = 120.0  # a server's start-up: imports and weights
 # Run before the server's own code: drop every capability from the bounding set (root keeps
 # its uid but no CAP_SYS_PTRACE), then become the command.
 _JAIL = ("import ctypes, os, sys\n"
-         "libc = ctypes.CDLL(None)\n"
-         "[libc.prctl(24, c, 0, 0, 0) for c in range(64)] if os.geteuid() == 0 else None\n"
+         "if os.geteuid() == 0:\n"
+         "    libc = ctypes.CDLL(None)\n"
+         "    for cap in range(64):\n"
+         "        libc.prctl(24, cap, 0, 0, 0)  # PR_CAPBSET_DROP\n"
          "os.execvp(sys.argv[1], sys.argv[1:])\n")
 
 

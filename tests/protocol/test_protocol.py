@@ -4,6 +4,7 @@ sealed runs that match in-process ones, and a probe that finds the simulator onl
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -102,8 +103,6 @@ def test_hung_server_is_killed_after_the_timeout() -> None:
     assert [r.kind for r in results] == ["ok", "timeout", "ok"]
     assert det.server["pid"] != first_pid  # a new server process answered the third call
     with pytest.raises(ProcessLookupError):
-        import os
-
         os.kill(first_pid, 0)
     det.close()
 
