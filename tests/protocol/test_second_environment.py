@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from runner_helpers import EXAMPLES, run, tiny_config, write_suite
 
 import simbench.protocol.wire as wire
@@ -15,10 +16,20 @@ from simbench.evaluation.tables import read_attempts
 
 def test_remote_example_from_a_venv_without_simbench(tmp_path: Path) -> None:
     venv = tmp_path / "other-venv"
-    # No network: the new environment sees the base interpreter's packages (numpy among them)
-    # and nothing of simbench's own environment.
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(venv)], check=True)
+    # No network, so the new environment cannot pip-install numpy: it gets the base interpreter's
+    # numpy by symlink (numpy and its bundled libraries only), and nothing else of simbench's
+    # environment, however simbench is installed there (editable, wheel or system-wide).
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     python = venv / "bin" / "python"
+    numpy_only = tmp_path / "numpy-only"
+    numpy_only.mkdir()
+    numpy_home = Path(np.__file__).parent
+    for name in ("numpy", "numpy.libs"):
+        if (numpy_home.parent / name).exists():
+            (numpy_only / name).symlink_to(numpy_home.parent / name)
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    (Path(site) / "numpy_only.pth").write_text(f"{numpy_only}\n")
     probe = subprocess.run([str(python), "-c", "import numpy, importlib.util as u; "
                             "print(u.find_spec('simbench') is None)"], capture_output=True, text=True, cwd=tmp_path)
     assert probe.returncode == 0 and probe.stdout.strip() == "True", probe.stderr  # numpy yes, simbench no
