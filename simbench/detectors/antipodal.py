@@ -40,6 +40,7 @@ transparent objects: that is the gap the benchmark measures.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -220,8 +221,11 @@ class AntipodalDetector(Detector):
         R = self.rotations                                             # (A, 3, 3)
         nb, have = self._neighbourhoods(pts, tree_xy, seeds)          # (S, K)
         rel = (pts[nb] - pts[seeds][:, None]).astype(np.float32)       # (S, K, 3) world
-        L = np.matmul(rel[:, None], R[None].astype(np.float32))        # (S, A, K, 3) frame
-        x, y, z = L[..., 0], L[..., 1], L[..., 2]
+        # Neighbours in every grasp frame, one coordinate at a time: x'_(s,a,k) = R_a[:, 0] · rel_(s,k),
+        # each an (A, 3) x (3, K) product per seed, contiguous (S, A, K).
+        relT = np.ascontiguousarray(rel.transpose(0, 2, 1))           # (S, 3, K)
+        R32 = R.astype(np.float32)
+        x, y, z = (np.matmul(np.ascontiguousarray(R32[:, :, c]), relT) for c in range(3))
         strip = have[:, None] & (np.abs(z) <= g.pad_width / 2) & (np.abs(y) <= HALF_WINDOW)
         xtop = np.where(strip, x, np.inf).min(-1).astype(np.float64)  # (S, A) first surface
         # Table-safe pad-centre depths (approach line through the seed).
@@ -251,13 +255,27 @@ class AntipodalDetector(Detector):
         first = np.sort(np.unique(key, axis=0, return_index=True)[1])
         si, ai, di = si[first], ai[first], di[first]
         Rg, dpc, tcp = Rg[first], dpc[first], tcp[first]
-        # Stage 2: antipodality of the survivors, from their own neighbour sets.
-        Fc = F[si, ai, di]                                             # (C, K)
-        Lc = L[si, ai]
-        Nc = np.matmul(nrm[nb[si]].astype(np.float32), R[ai].astype(np.float32))
-        cos_p = _side_cos(Fc, Lc, Nc, ymax[si, ai, di], +1.0)
-        cos_m = _side_cos(Fc, Lc, Nc, ymin[si, ai, di], -1.0)
+        # Stage 2: antipodality of the survivors, from the points of their own footprints only:
+        # one row per footprint point, grouped by candidate (np.nonzero is row-major, and
+        # every candidate has >= 8 points). The -y' finger is tested only where the +y' one
+        # passed (about 30 % of the candidates); normals are read only in the contact bands.
+        r, kk = np.nonzero(F[si, ai, di])
+        ye, ze = y[si[r], ai[r], kk], z[si[r], ai[r], kk]              # (E,) grasp frame
+
+        def normal_xy(e: NDArray[np.intp]) -> FloatArray:
+            """x'/y' parts of the world normals of footprint points ``e`` in their grasp frames."""
+            return np.einsum("ej,ejk->ek", nrm[nb[si[r[e]], kk[e]]], R[ai[r[e]]][:, :, :2])
+
         cmu = np.cos(np.arctan(self.mu))
+        everyone = np.arange(len(r))
+        cos_p = _side_cos(r, len(si), ye, ze, ymax[si, ai, di], +1.0, everyone, normal_xy)
+        cos_m = np.zeros_like(cos_p)
+        plus = np.flatnonzero(cos_p >= cmu)
+        if plus.size:
+            sub = np.flatnonzero(np.isin(r, plus, assume_unique=False))
+            rows = np.searchsorted(plus, r[sub])
+            cos_m[plus] = _side_cos(rows, plus.size, ye[sub], ze[sub], ymin[si, ai, di][plus], -1.0,
+                                    sub, normal_xy)
         width = wc[si, ai, di] + self.width_margin
         keep = (cos_p >= cmu) & (cos_m >= cmu)
         keep &= lowest_fingertip_z(Rg, tcp, width, g) >= table_z + self.fingertip_clearance
@@ -273,21 +291,25 @@ class AntipodalDetector(Detector):
 _ZBINS = np.array([-0.00825, -0.00275, 0.00275, 0.00825])  # centres of 4 bins across the pad
 
 
-def _side_cos(F: NDArray[np.bool_], L: NDArray[np.float32], N: NDArray[np.float32],
-              yext: FloatArray, sign: float) -> FloatArray:
+def _side_cos(rows: NDArray[np.intp], n_cand: int, y: NDArray[np.float32], z: NDArray[np.float32],
+              yext: FloatArray, sign: float, elems: NDArray[np.intp],
+              normal_xy: Callable[[NDArray[np.intp]], FloatArray]) -> FloatArray:
     """``cos φ · cos ψ`` of one finger's contact (``sign`` +1: the +y' finger), shape (C,).
 
-    ``F`` (C, K) footprint mask, ``L``/``N`` (C, K, 3) neighbour points/normals in the grasp
-    frame, ``yext`` the contact's ``y'``. ``φ``: the silhouette's angle to the finger plane,
+    The footprint points of C candidates, one per row: ``rows`` (E,) the candidate of each,
+    ascending, every candidate present; ``y``, ``z`` their ``y'``, ``z'`` in the grasp frame;
+    ``yext`` (C,) the contact's ``y'``; ``normal_xy(elems[m])`` the x'/y' parts of the
+    normals of the points ``m``. ``φ``: the silhouette's angle to the finger plane,
     ``atan |dy/dz|`` of a least-squares line through the extreme ``y'`` of four z'-bins
     across the pad. ``ψ``: tilt of the contact surface, ``cos ψ`` = the x'–y' normal's cosine
     to ``±y'`` averaged over the band within 4 mm of the extreme; a normal facing the approach
     origin (``−n·x' ≥ cos 30°``) is a top face at its edge, i.e. a wall below it (``cos ψ =
     1``); a band without normals counts as a wall too.
     """
-    y, z = sign * L[..., 1], L[..., 2]
+    y = sign * y
     bins = np.clip(np.floor((z + 0.011) / 0.0055), 0, 3)
-    ext = np.stack([np.where(F & (bins == b), y, -np.inf).max(-1) for b in range(4)], -1)
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    ext = np.stack([np.maximum.reduceat(np.where(bins == b, y, -np.inf), starts) for b in range(4)], -1)
     w = np.isfinite(ext)                                               # (C, 4)
     n = w.sum(-1)
     zm = np.where(w, _ZBINS, 0).sum(-1) / np.maximum(n, 1)
@@ -295,11 +317,13 @@ def _side_cos(F: NDArray[np.bool_], L: NDArray[np.float32], N: NDArray[np.float3
     dz = np.where(w, _ZBINS - zm[:, None], 0)
     slope = (dz * np.where(w, ext - em[:, None], 0)).sum(-1) / np.maximum((dz**2).sum(-1), 1e-12)
     cos_phi = np.where(n >= 2, 1 / np.sqrt(1 + slope**2), 0.0)
-    band = F & (y >= sign * yext[:, None] - 0.004)
-    nx, ny = N[..., 0], sign * N[..., 1]
+    band = np.flatnonzero(y >= sign * yext[rows] - 0.004)
+    N = normal_xy(elems[band])
+    nx, ny = N[:, 0], sign * N[:, 1]
     nn = np.hypot(nx, ny)
-    has_n = band & (nn > 1e-6)
+    has_n = nn > 1e-6
     c = np.where(-nx >= np.cos(np.pi / 6) * nn, 1.0, ny / np.maximum(nn, 1e-12))
-    m = has_n.sum(-1)
-    cos_psi = np.where(m > 0, np.where(has_n, c, 0.0).sum(-1) / np.maximum(m, 1), 1.0)
+    m = np.bincount(rows[band][has_n], minlength=n_cand)
+    total = np.bincount(rows[band][has_n], weights=c[has_n], minlength=n_cand)
+    cos_psi = np.where(m > 0, total / np.maximum(m, 1), 1.0)
     return cos_phi * cos_psi

@@ -52,8 +52,16 @@
     during the 20 cm lift / then during the 2 s hold): these settings 0.44 / 0.07 mm;
     with noslip_iterations=5 0.43 / 0.00 mm; impratio=1 and noslip off 0.69 / 0.68 mm (steady creep);
     pyramidal cones 1.85 / 2.55 mm with a chattering grip.
+    sleep enabled (MuJoCo island sleeping, default sleep_tolerance): a free object whose island
+    has moved slower than the tolerance for mjMINAWAKE steps drops out of the step until a
+    contact, a constraint or a written qpos/qvel wakes it. The arm's tree has actuators, so it
+    never sleeps, and neither does anything touching it (a held object is in its island).
+    The objects resting on the table stop costing contacts: 48 -> 4 per control period on
+    table4, physics per attempt 0.50 -> 0.20 s (`simbench bench attempt`, docs/scale.md).
   -->
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
+    <flag sleep="enable"/>
+  </option>
 
   <asset>
     <material name="panda_white" rgba="0.95 0.95 0.95 1" specular="0.4" shininess="0.5"/>
