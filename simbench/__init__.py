@@ -6,20 +6,11 @@ Pipeline (one way): scene (world/) -> sensing (sensing/) -> detector (detectors/
 import os
 import sys
 
-
-def default_gl(find_library=None) -> str:  # type: ignore[no-untyped-def]
-    """The offscreen GL backend to use when ``MUJOCO_GL`` is unset: EGL (Mesa's works on a
-    headless CPU machine, NVIDIA's on a GPU one), or OSMesa when no EGL library is installed
-    but OSMesa is. ``simbench doctor`` tests both by rendering."""
-    if find_library is None:
-        from ctypes.util import find_library
-    if find_library("EGL") is None and find_library("OSMesa") is not None:
-        return "osmesa"
-    return "egl"
-
+from simbench.gl import CHOSEN_BY_SIMBENCH, default_gl
 
 if "MUJOCO_GL" not in os.environ:  # before anything imports mujoco, which reads it once
     os.environ["MUJOCO_GL"] = default_gl()
+    os.environ[CHOSEN_BY_SIMBENCH] = "1"  # checked by simbench.gl.ensure_renders before rendering
     if os.environ["MUJOCO_GL"] != "egl":
         print("simbench: no EGL library found, rendering with OSMesa (slower; see `simbench doctor`)",
               file=sys.stderr)

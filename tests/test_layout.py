@@ -1,7 +1,7 @@
 """The package layout: imports run one way, with no cycle, and no module grows past its budget.
 
 Layers, lowest first (a module may import its own package and any lower layer, never a
-higher one): files, resources, api, protocol, geometry, nn, sensing, world, control, harness, dataset, evaluation,
+higher one): files, resources, gl, api, protocol, geometry, nn, sensing, world, control, harness, dataset, evaluation,
 runtime, bench, cli. Detectors sit beside the stack: they import only api, geometry, nn,
 other detectors and the dataset's on-disk format (``simbench.dataset.storage``, which their
 training reads), and nothing outside ``cli`` imports them except through the registry.
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "simbench"
-LAYERS = ["files", "resources", "api", "protocol", "geometry", "nn", "sensing", "world", "control", "harness", "dataset",
+LAYERS = ["files", "resources", "gl", "api", "protocol", "geometry", "nn", "sensing", "world", "control", "harness", "dataset",
           "evaluation", "runtime", "bench", "cli"]
 DETECTOR_DEPS = {"api", "geometry", "nn", "detectors", "files"}
 DETECTOR_DATA = "simbench.dataset.storage"

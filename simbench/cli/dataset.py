@@ -118,7 +118,7 @@ def add_dataset_commands(sub: Any) -> None:
     g.add_argument("--label-views", type=_positive_int, default=24,
                    help="approach views per grasp point (default 24; GraspNet 300)")
     g.add_argument("--label-angles", type=_positive_int, default=12, help="in-plane angles (default 12)")
-    g.set_defaults(func=cmd_dataset_generate)
+    g.set_defaults(func=cmd_dataset_generate, renders=True)
 
     p = sub.add_parser("eval-ap", help="GraspNet AP / AP_0.8 / AP_0.4 of detectors on a dataset, per track")
     p.add_argument("--detector", required=True,

@@ -262,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sealed", action="store_true",
                    help="run the detector in its own fresh interpreter behind the detector protocol, so it "
                         "provably sees only the frame (docs/protocol.md); privileged detectors refuse")
-    p.set_defaults(func=cmd_run)
+    p.set_defaults(func=cmd_run, renders=True)
 
     p = sub.add_parser("doctor", help="check this machine: versions, CPUs, which offscreen GL backend renders "
                                       "(egl, osmesa) and how fast, where assets and caches are; a fix per failure")
@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trial", type=_nonneg_int, default=0, help="trial index (default 0)")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="run seed (default 0)")
     p.add_argument("--out", required=True, help="output folder (created)")
-    p.set_defaults(func=cmd_scene)
+    p.set_defaults(func=cmd_scene, renders=True)
 
     p = sub.add_parser("bench", help="measured benchmarks: world (timings), settle (layouts), depth (sensor realism), "
                                      "run (episodes/s by workers and backend), attempt (cost per phase)")
@@ -348,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="W of 'run': 1 worker vs W (default: the CPU count)")
     p.add_argument("--backends", default="local,ray", help="backends 'run' compares at W workers (default local,ray)")
-    p.set_defaults(func=cmd_bench)
+    p.set_defaults(func=cmd_bench, renders=True)
 
     p = sub.add_parser("detectors", help="list registered detectors, one line each; with NAME, its options")
     p.add_argument("name", nargs="?", default=None,
@@ -365,6 +365,12 @@ def main(argv: list[str] | None = None) -> int:
     from simbench.world.suite import SuiteError
 
     try:
+        if getattr(args, "renders", False):
+            from simbench.gl import GLUnavailable, ensure_renders
+            try:
+                ensure_renders()
+            except GLUnavailable as exc:
+                raise UsageError(str(exc)) from None
         return int(args.func(args) or 0)
     except (UsageError, SuiteError) as exc:
         print(f"simbench: error: {exc}", file=sys.stderr)

@@ -1,19 +1,10 @@
-"""`simbench doctor` and the offscreen-GL default: what works is found, what fails says how to fix it."""
+"""`simbench doctor`: what renders is found, what fails says how to fix it."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
-
-from simbench import default_gl
-
-
-def test_default_gl_falls_back_to_osmesa_only_without_egl() -> None:
-    have = {"EGL": "libEGL.so.1", "OSMesa": "libOSMesa.so.8"}
-    assert default_gl(have.get) == "egl"
-    assert default_gl({"OSMesa": "libOSMesa.so.8"}.get) == "osmesa"
-    assert default_gl({}.get) == "egl"  # nothing found: EGL, whose failure doctor explains
 
 
 def test_doctor_reports_a_working_backend_and_a_fix_for_a_broken_one() -> None:
