@@ -61,7 +61,12 @@ __all__ = [
 ]
 
 MANIFEST = "manifest.json"
+# The tables are rewritten while a run goes on (for whoever watches it; results.jsonl is what
+# survives a crash), at most once a second and at most 5 % of one core: a rewrite of 7,500
+# attempts takes ~0.5 s (parquet plus the md/csv/tex report), and on a 2-core machine a driver
+# rewriting after every episode would take a sixth of the machine from the workers.
 REWRITE_EVERY_S = 1.0
+REWRITE_CPU_SHARE = 0.05
 
 
 class ConfigMismatchError(ValueError):
@@ -306,12 +311,14 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
             PRIVILEGED_LABEL if info["needs_privileged"] else "") + (SEALED_LABEL if described.sealed else "")
         keys = [k for k in cfg.episode_keys() if k not in store.episodes]
         display.start(len(cfg.episode_keys()), [(s.episode, s.attempts) for s in store.episodes.values()])
-        last_write = [0.0]
+        next_write = [0.0]
 
-        def rewrite(force: bool = False) -> None:
-            if force or time.monotonic() - last_write[0] >= REWRITE_EVERY_S:
+        def rewrite() -> None:
+            if time.monotonic() >= next_write[0]:
+                t0 = time.monotonic()
                 write_tables(out, store, cfg.tracks, title)
-                last_write[0] = time.monotonic()
+                took = time.monotonic() - t0
+                next_write[0] = t0 + took + max(REWRITE_EVERY_S, took / REWRITE_CPU_SHARE)
 
         def on_result(r: EpisodeResult, tries: int) -> None:
             assert r.episode is not None
