@@ -226,8 +226,20 @@ class AntipodalDetector(Detector):
         relT = np.ascontiguousarray(rel.transpose(0, 2, 1))           # (S, 3, K)
         R32 = R.astype(np.float32)
         x, y, z = (np.matmul(np.ascontiguousarray(R32[:, :, c]), relT) for c in range(3))
+        S, A, K = x.shape
         strip = have[:, None] & (np.abs(z) <= g.pad_width / 2) & (np.abs(y) <= HALF_WINDOW)
-        xtop = np.where(strip, x, np.inf).min(-1).astype(np.float64)  # (S, A) first surface
+        # The strip points (about a fifth of S x A x K), one row each, grouped by their
+        # (seed, frame) segment: np.flatnonzero is row-major.
+        idx = np.flatnonzero(strip)
+        seg = idx // K
+        xs, ys, zs = x.ravel()[idx], y.ravel()[idx], z.ravel()[idx]
+        count = np.bincount(seg, minlength=S * A)
+        starts = np.cumsum(count) - count
+        filled = np.flatnonzero(count)
+        xtop = np.full(S * A, np.inf)
+        if idx.size:
+            xtop[filled] = np.minimum.reduceat(xs, starts[filled])
+        xtop = xtop.reshape(S, A)                                      # first surface
         # Table-safe pad-centre depths (approach line through the seed).
         a_z = R[:, 2, 0][None]
         with np.errstate(invalid="ignore"):
@@ -237,12 +249,20 @@ class AntipodalDetector(Detector):
         ok = np.isfinite(xtop)[..., None] & (d >= 0.008)
         with np.errstate(invalid="ignore"):  # inf + -inf where no surface: masked by ok
             tip = np.where(ok, xtop[..., None] + d + g.pad_length / 2, -np.inf)
-        F = strip[:, :, None] & (x[:, :, None] <= tip[..., None].astype(np.float32))  # (S,A,D,K)
-        yb = y[:, :, None]
-        ymax = np.where(F, yb, -np.inf).max(-1).astype(np.float64)
-        ymin = np.where(F, yb, np.inf).min(-1).astype(np.float64)
+        D = tip.shape[-1]
+        # Footprint: strip points above the fingertip plane, per depth (E1, D).
+        F = xs[:, None] <= tip.astype(np.float32).reshape(S * A, D)[seg]
+        ymax = np.full((S * A, D), -np.inf)
+        ymin = np.full((S * A, D), np.inf)
+        n_f = np.zeros((S * A, D), dtype=np.intp)
+        if idx.size:
+            for j in range(D):
+                ymax[filled, j] = np.maximum.reduceat(np.where(F[:, j], ys, -np.inf), starts[filled])
+                ymin[filled, j] = np.minimum.reduceat(np.where(F[:, j], ys, np.inf), starts[filled])
+                n_f[filled, j] = np.add.reduceat(F[:, j].astype(np.intp), starts[filled])
+        ymax, ymin, n_f = ymax.reshape(S, A, D), ymin.reshape(S, A, D), n_f.reshape(S, A, D)
         wc = ymax - ymin
-        ok &= (F.sum(-1) >= 8) & (wc >= 0.005) & (wc <= 0.080)
+        ok &= (n_f >= 8) & (wc >= 0.005) & (wc <= 0.080)
         ok &= (ymax < HALF_WINDOW - 0.003) & (ymin > -HALF_WINDOW + 0.003)
         si, ai, di = np.nonzero(ok)
         # Nearby seeds give the same grasp: keep one per frame, depth and 4 mm cell.
@@ -256,11 +276,16 @@ class AntipodalDetector(Detector):
         si, ai, di = si[first], ai[first], di[first]
         Rg, dpc, tcp = Rg[first], dpc[first], tcp[first]
         # Stage 2: antipodality of the survivors, from the points of their own footprints only:
-        # one row per footprint point, grouped by candidate (np.nonzero is row-major, and
-        # every candidate has >= 8 points). The -y' finger is tested only where the +y' one
-        # passed (about 30 % of the candidates); normals are read only in the contact bands.
-        r, kk = np.nonzero(F[si, ai, di])
-        ye, ze = y[si[r], ai[r], kk], z[si[r], ai[r], kk]              # (E,) grasp frame
+        # one row per footprint point, grouped by candidate (every candidate has >= 8). The
+        # -y' finger is tested only where the +y' one passed (about 30 % of the candidates);
+        # normals are read only in the contact bands.
+        cseg = si * A + ai
+        lens = count[cseg]
+        r = np.repeat(np.arange(len(si)), lens)
+        e = np.repeat(starts[cseg] - (np.cumsum(lens) - lens), lens) + np.arange(int(lens.sum()))
+        inside = F[e, di[r]]
+        r, e = r[inside], e[inside]
+        ye, ze, kk = ys[e], zs[e], idx[e] % K                          # (E,) grasp frame
 
         def normal_xy(e: NDArray[np.intp]) -> FloatArray:
             """x'/y' parts of the world normals of footprint points ``e`` in their grasp frames."""

@@ -125,10 +125,12 @@ def _same_but_seed(manifest: dict[str, Any]) -> str:
 
 def suite_digest(manifest: dict[str, Any]) -> str | None:
     """16-hex SHA-256 of a run's resolved suite configuration (None when the manifest lacks it):
-    two runs with equal digests played the same world, objects, noise and protocol."""
+    two runs with equal digests played the same world, objects, noise and protocol. The
+    suite's free-text ``description`` is prose, not configuration, and is left out."""
     suite = manifest.get("config", {}).get("hashed", {}).get("suite")
     if suite is None:
         return None
+    suite = {k: v for k, v in suite.items() if k != "description"}
     return hashlib.sha256(json.dumps(suite, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
