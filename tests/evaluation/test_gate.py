@@ -32,6 +32,7 @@ from simbench.evaluation.gate import (
     attempts_rate_drop_test,
     check_run,
     load_baseline,
+    suite_digest,
     track_counts,
     write_baseline,
 )
@@ -408,3 +409,14 @@ def test_a_changed_suite_needs_allow_suite_change(tmp_path, capsys):
     assert err.count("\n") == 1 and "is not the baseline's" in err and "--allow-suite-change" in err
     assert main(["check", str(changed), "--baseline", str(tmp_path / "b.json"), "--allow-suite-change"]) == 0
     assert "note: run and baseline differ in suite_config_hash" in capsys.readouterr().out
+
+
+def test_the_suite_digest_is_content_not_prose():
+    """Rewording a suite's description keeps its digest (runs still pair and gate); any setting changes it."""
+    manifest = json.loads((reference_run() / "manifest.json").read_text())
+    reworded = json.loads(json.dumps(manifest))
+    reworded["config"]["hashed"]["suite"]["description"] = "the same suite, described anew"
+    assert suite_digest(reworded) == suite_digest(manifest) is not None
+    wider = json.loads(json.dumps(manifest))
+    wider["config"]["hashed"]["suite"]["table"]["size"][0] += 0.1
+    assert suite_digest(wider) != suite_digest(manifest)
