@@ -33,7 +33,7 @@ def park_position(index: int, z: float) -> np.ndarray:
 
 
 ROLLING_FRICTION = 2e-4  # m, see _add_rolling_resistance
-CONTACT_TIMECONST = 0.008  # s; >= 2 timesteps (MuJoCo's floor for a stable soft contact) at the 4 ms step
+CONTACT_TIMECONST = 0.008  # s; >= 2 timesteps (2 ms) keeps the contact stable
 
 
 @dataclass(frozen=True)

@@ -38,13 +38,12 @@
   <compiler angle="radian" autolimits="true"/>
 
   <!--
-    timestep 0.004 s (5 substeps per 50 Hz control period; mujoco_playground's Panda tasks step
-    at 5 ms): the stiffest loops are stable at this step with the implicit damping of
-    implicitfast (arm servos: omega * dt <= 0.3; finger slides below), the object contact time
-    constant is two steps (simbench/world/scene.py), and the grasp holds as at 0.002 s. Measured
-    with the hold test below (box motion in the TCP frame, lift / lift + 2 s hold): 0.002 s
-    0.44 / 0.46 mm, 0.003 s 0.42 / 0.44 mm, 0.004 s 0.40 / 0.42 mm; with the lowest pad-object
-    friction (0.6) the same. Physics per table4 attempt 0.15 -> 0.07 s (`simbench bench attempt`).
+    timestep 0.002 s: standard for manipulation in MuJoCo; the stiffest loops (finger slide,
+    arm servos) are stable at this step with the implicit damping of implicitfast. A 4 ms step
+    would halve the physics (0.15 -> 0.07 s per table4 attempt) and holds a grasp as well (hold
+    test below: 0.40 / 0.42 mm), but the arm then stalls in some fast wrist rotations: in a
+    table4 oracle run 11 of 175 attempts ended blocked in the rotate with nothing touched, the
+    same grasps from the same states that execute at 2 ms.
     implicitfast: integrates joint damping and actuator velocity gains (kv) implicitly, so the
     heavily damped finger slides and the servo damping cannot go unstable.
     cone=elliptic + impratio=10: elliptic friction cones model Coulomb friction exactly (no
@@ -64,7 +63,7 @@
     The objects resting on the table stop costing contacts: 48 -> 4 per control period on
     table4, physics per attempt 0.50 -> 0.20 s (`simbench bench attempt`, docs/scale.md).
   -->
-  <option timestep="0.004" integrator="implicitfast" cone="elliptic" impratio="10">
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
     <flag sleep="enable"/>
   </option>
 
@@ -84,7 +83,7 @@
       <!--
         armature 0.1 kg m^2: reflected rotor inertia of a geared joint (order of magnitude of
         the Panda's), it also floors the joint inertia of the light wrist links so the servo
-        gains below are well conditioned at the 4 ms step. damping is small joint friction.
+        gains below are well conditioned at dt=0.002. damping is small joint friction.
       -->
       <joint axis="0 0 1" armature="0.1" damping="1"/>
       <!-- Position servos; gains overridden per joint group below. -->
@@ -139,9 +138,8 @@
         ~1e-6 kg m^2 behind a 1 mm-lead screw reflects ~40 kg, so 1 kg is conservative). It is
         also needed numerically: MuJoCo solves contacts with the bare mass matrix and applies
         the (implicit) damping afterwards, so damping * dt / mass must stay O(1); with the
-        80 g finger alone (ratio 50 at 2 ms) the pad contact falls into a 2 Hz penetrate-and-release
-        cycle of ~3 mm, with 1.08 kg it holds steadily (ratio 3.7 at 2 ms, 7.4 at 4 ms: the hold
-        test's slip is the same at both).
+        80 g finger alone (ratio 50) the pad contact falls into a 2 Hz penetrate-and-release
+        cycle of ~3 mm, with 1.08 kg (ratio 3.7) it holds steadily.
       -->
       <joint type="slide" axis="0 1 0" range="0 0.0425" damping="2000" armature="1.0"/>
       <!--
@@ -153,7 +151,7 @@
         (simbench/world/materials.py PAD_FRICTION: 0.6 glass ... 1.0 cardboard).
         priority=1: pad friction / solref / solimp win over the object's in every pad contact.
         solref 0.01 s time constant, critical damping, and solimp 0.95..0.99 over 1 mm: stiffer
-        than MuJoCo's defaults (0.02 s; 0.9..0.95), still 2.5 timesteps so it is stable. Measured
+        than MuJoCo's defaults (0.02 s; 0.9..0.95), still 5 timesteps so it is stable. Measured
         on a 0.5 kg, 60 mm box (tests/test_gripper.py): each pad sinks 0.3 mm at 100 N (1.25 mm
         with the defaults) and the box sags 0.4 mm in the grasp when lifted (0.9 mm with the
         defaults); no creep during the 2 s hold.
