@@ -6,11 +6,10 @@ Pipeline (one way): scene (world/) -> sensing (sensing/) -> detector (detectors/
 import os
 import sys
 
-from simbench.gl import CHOSEN_BY_SIMBENCH, default_gl
+from simbench.gl import default_gl
 
 if "MUJOCO_GL" not in os.environ:  # before anything imports mujoco, which reads it once
-    os.environ["MUJOCO_GL"] = default_gl()
-    os.environ[CHOSEN_BY_SIMBENCH] = "1"  # checked by simbench.gl.ensure_renders before rendering
+    os.environ["MUJOCO_GL"] = default_gl()  # simbench.gl.ensure_renders checks it before rendering
     if os.environ["MUJOCO_GL"] != "egl":
         print("simbench: no EGL library found, rendering with OSMesa (slower; see `simbench doctor`)",
               file=sys.stderr)

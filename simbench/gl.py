@@ -2,14 +2,15 @@
 
 MuJoCo reads ``MUJOCO_GL`` once, when it is first imported, so the choice is made here:
 
-1. ``MUJOCO_GL`` set by the user is kept as it is;
-2. otherwise :func:`default_gl` picks EGL (Mesa's renders on a headless CPU machine,
-   NVIDIA's on a GPU one), or OSMesa when only OSMesa is installed (``simbench/__init__``);
-3. before a command that renders (``run``, ``bench``, ``scene``, ``dataset generate``),
-   :func:`ensure_renders` checks that the backend simbench picked can create a context, by
-   rendering a tiny model in a subprocess (about half a second). When EGL is installed but
-   cannot render (no device, a broken driver) and OSMesa can, it switches to OSMesa and
-   says so; when neither can, it says what failed and points to ``simbench doctor``.
+1. when ``MUJOCO_GL`` is unset, :func:`default_gl` picks EGL (Mesa's renders on a headless
+   CPU machine, NVIDIA's on a GPU one), or OSMesa when only OSMesa is installed
+   (``simbench/__init__``);
+2. before a command that renders (``run``, ``bench``, ``scene``, ``dataset generate``),
+   :func:`ensure_renders` checks that EGL, when it is the backend, can create a context, by
+   rendering a tiny model in a subprocess (about half a second). When it cannot (no device,
+   a broken driver) and OSMesa can, it switches to OSMesa and says so in one line; when
+   neither can, it says what failed and points to ``simbench doctor``. Any other backend
+   set in ``MUJOCO_GL`` (``osmesa``, ``glfw``) is used as it is.
 
 Worker processes inherit the environment, so they render with the same backend.
 """
@@ -28,8 +29,6 @@ FIXES = {
     "egl": "install Mesa's EGL (Debian/Ubuntu: apt-get install libegl1 libgl1) or an NVIDIA driver",
     "osmesa": "install OSMesa (Debian/Ubuntu: apt-get install libosmesa6)",
 }
-# Set by simbench/__init__ when MUJOCO_GL was not in the environment and simbench chose it.
-CHOSEN_BY_SIMBENCH = "SIMBENCH_GL_DEFAULTED"
 
 # A box under a light, or the model at ``xml_path``; rendered once, then ``n`` timed frames.
 _PROBE = r"""
@@ -80,30 +79,28 @@ def probe(backend: str, xml_path: str = "", width: int = 64, height: int = 48, f
 
 def ensure_renders(probe_fn: Callable[[str], tuple[bool, str]] | None = None,
                    find_library: Callable[[str], str | None] | None = None) -> str:
-    """The backend this process will render with, checked when simbench chose it.
+    """The backend this process will render with, checked when it is EGL; returns ``MUJOCO_GL``.
 
-    Returns ``MUJOCO_GL``. A user's ``MUJOCO_GL`` is never second-guessed. Raises
-    :class:`GLUnavailable` (one line) when no backend renders.
+    Raises :class:`GLUnavailable` (one line) when neither EGL nor OSMesa renders. Once mujoco
+    is imported the backend is fixed, so nothing is checked then.
     """
     current = os.environ.get("MUJOCO_GL", "")
-    if os.environ.get(CHOSEN_BY_SIMBENCH) != "1" or "mujoco" in sys.modules:
+    if current != "egl" or "mujoco" in sys.modules:
         return current
     probe_fn = probe_fn or probe
-    ok, why = probe_fn(current)
+    ok, why = probe_fn("egl")
     if ok:
-        return current
+        return "egl"
     if find_library is None:
         from ctypes.util import find_library
-    failures = [f"{current}: {why}"]
-    for other in BACKENDS:
-        if other == current or find_library("OSMesa" if other == "osmesa" else "EGL") is None:
-            continue
-        ok, other_why = probe_fn(other)
+    failures = [f"egl: {why}"]
+    if find_library("OSMesa") is not None:
+        ok, osmesa_why = probe_fn("osmesa")
         if ok:
-            os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = other
-            print(f"simbench: {current.upper()} cannot render here ({why}); rendering with {other} "
-                  "(see `simbench doctor`)", file=sys.stderr)
-            return other
-        failures.append(f"{other}: {other_why}")
+            os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = "osmesa"
+            print(f"simbench: EGL cannot render here ({why}); rendering with OSMesa (slower; see `simbench doctor`)",
+                  file=sys.stderr)
+            return "osmesa"
+        failures.append(f"osmesa: {osmesa_why}")
     raise GLUnavailable("no offscreen GL backend renders (" + "; ".join(failures) + "); "
                         "run `simbench doctor` for the fix")

@@ -27,7 +27,7 @@ def _version(pkg: str) -> str:
 def doctor() -> tuple[str, int]:
     """The report and its exit status: 0 when a GL backend renders, 1 when none does."""
     from simbench.api.weights import POLICIES_DIR
-    from simbench.gl import BACKENDS, CHOSEN_BY_SIMBENCH, FIXES, probe
+    from simbench.gl import BACKENDS, FIXES, probe
     from simbench.world.decomposition import cache_root as cache_dir
     from simbench.world.robot import ROBOT_XML
     from simbench.world.suite import SUITES_DIR
@@ -37,9 +37,7 @@ def doctor() -> tuple[str, int]:
              "  packages    " + ", ".join(f"{p} {_version(p)}" for p in
                                           ("simbench", "mujoco", "mink", "numpy", "torch", "ray")),
              f"  CPUs        {os.cpu_count()}",
-             f"  MUJOCO_GL   {os.environ.get('MUJOCO_GL', '(unset)')}"
-             + (" (simbench's default; checked before each rendering command)"
-                if os.environ.get(CHOSEN_BY_SIMBENCH) == "1" else "")]
+             f"  MUJOCO_GL   {os.environ.get('MUJOCO_GL', '(unset)')}"]
     works = []
     for backend in BACKENDS:
         ok, what = probe(backend, str(ROBOT_XML), width=640, height=480, frames=5)
