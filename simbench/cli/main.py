@@ -102,7 +102,21 @@ def cmd_report(args: argparse.Namespace) -> int:
         label = path.name + (" (privileged)" if privileged[path.name] and len(args.runs) > 1 else "") + (
             " (sealed)" if sealed[path.name] and len(args.runs) > 1 else "")
         runs[label] = (read_attempts(path / "attempts.parquet"), read_episodes(path / "episodes.parquet"))
-    if len(runs) == 1:
+    if args.format == "html":
+        from simbench.evaluation.compare import CompareError, compare_runs
+        from simbench.evaluation.html_report import render_html_report
+
+        comparisons = []
+        for other in args.runs[1:]:  # every run that pairs with the first: a paired-difference figure
+            try:
+                comparisons.append(compare_runs(Path(args.runs[0]), Path(other)))
+            except CompareError:
+                pass
+        name = Path(args.runs[0]).name
+        title = (f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "") + (
+            SEALED_LABEL if sealed[name] else "")) if len(runs) == 1 else "simbench — " + ", ".join(runs)
+        print(render_html_report(runs, title, comparisons), end="")
+    elif len(runs) == 1:
         (att, eps), = runs.values()
         name = Path(args.runs[0]).name
         title = f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "") + (
@@ -301,7 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="Table 4 from saved run directories, side by side")
     p.add_argument("runs", nargs="+", help="run directories")
-    p.add_argument("--format", choices=["md", "csv", "tex", "html"], default="md", help="output format (default md)")
+    p.add_argument("--format", choices=["md", "csv", "tex", "html"], default="md",
+                   help="output format (default md); html: one self-contained page with the tables, the figures "
+                        "and, for runs that pair with the first, paired-difference figures")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("compare", help="paired comparison of two runs of one suite: B - A per track with "

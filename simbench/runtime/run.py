@@ -243,8 +243,12 @@ def sorted_tables(store: ResultsStore, tracks: tuple[str, ...]) -> tuple[pd.Data
     return att, episodes_frame([s.episode for s in stored])
 
 
-def write_tables(out: Path, store: ResultsStore, tracks: tuple[str, ...], title: str, health: str = "") -> str:
-    """(Re)write the parquet tables and the three report files atomically; returns the report."""
+def write_tables(out: Path, store: ResultsStore, tracks: tuple[str, ...], title: str, health: str = "",
+                 html: bool = False) -> str:
+    """(Re)write the parquet tables and the report files atomically; returns the markdown report.
+
+    ``html``: also ``report.html`` with its figures (a second or two of matplotlib, so only
+    for the finished run, not for the rewrites while it goes on)."""
     att, eps = sorted_tables(store, tracks)
     for df, name in ((att, "attempts.parquet"), (eps, "episodes.parquet")):
         with atomic_path(out / name) as tmp:
@@ -255,6 +259,9 @@ def write_tables(out: Path, store: ResultsStore, tracks: tuple[str, ...], title:
     _write_atomic(out / "report.md", md)
     _write_atomic(out / "table4.csv", render_report(att, eps, "csv", title=title))
     _write_atomic(out / "table4.tex", render_report(att, eps, "tex", title=title))
+    if html:
+        from simbench.evaluation.html_report import render_html_report
+        _write_atomic(out / "report.html", render_html_report({out.name: (att, eps)}, title))
     return md
 
 
@@ -342,7 +349,7 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
         finally:
             display.close()
         health = health_line(store, stats)
-        report = write_tables(out, store, cfg.tracks, title, health)
+        report = write_tables(out, store, cfg.tracks, title, health, html=True)
         session.update({"finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "played": stats.wall_s,
                         "episodes_played": len(keys) - stats.failed, "health": health,
                         "backend_startup_s": stats.startup_s, "scene_builds": stats.scene_builds})

@@ -1,0 +1,99 @@
+"""``report.html``: one self-contained page per run, or for several runs side by side.
+
+The page holds the Table-4 blocks and the "where attempts went" tables of
+:mod:`simbench.evaluation.report` (its html format), then the figures of
+:mod:`simbench.evaluation.plots`, embedded as PNG data URIs: it needs no network and no other
+file, so it opens from disk, travels as a CI artifact and renders the same everywhere.
+
+With several runs, each run after the first that pairs with it (same suite configuration
+and seeds, :func:`simbench.evaluation.compare.pair_runs`) adds a paired-difference figure
+against the first.
+
+A load handler records how many images decoded in ``<body data-images="OK/TOTAL">``, so a
+headless browser can check the page (``tests/evaluation/test_html_report.py``).
+"""
+
+from __future__ import annotations
+
+import base64
+from collections.abc import Callable, Mapping, Sequence
+from html import escape
+
+import pandas as pd
+
+from simbench.evaluation import plots
+from simbench.evaluation.compare import Comparison
+from simbench.evaluation.report import render_comparison, render_report
+
+__all__ = ["render_html_report"]
+
+Runs = Mapping[str, tuple[pd.DataFrame, pd.DataFrame]]
+
+_STYLE = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1150px;
+       color: #222; padding: 0 1em; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.6em 0; }
+th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
+th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
+figure { margin: 1.2em 0; } figure img { max-width: 100%; }
+figcaption { font-size: 0.85em; color: #555; max-width: 900px; }
+"""
+_CHECK = """
+window.addEventListener("load", function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
+  document.body.setAttribute("data-images", ok + "/" + imgs.length);
+});
+"""
+
+# (heading, figure function, caption)
+_FIGURES: tuple[tuple[str, Callable[[Runs], bytes], str], ...] = (
+    ("Success per scene", plots.success_by_scene,
+     "Success rate per scene and in total, one bar per run; the error bars are Wilson 95 % intervals over "
+     "counted attempts (attempts within an episode are correlated, so these are narrower than the episode "
+     "bootstrap intervals in the tables)."),
+    ("Outcomes", plots.outcome_bars,
+     "Share of attempt rows per outcome, per track and, where a track mixes materials, per target material. "
+     "Collisions, ik_failure and sim_error are whose failure it was: the detector's grasp, the controller, "
+     "the physics."),
+    ("Completion and declutter", plots.completion_declutter,
+     "Completion: episodes in which every object ended in the bin through a grasp of that episode. "
+     "Declutter: objects placed by a grasp over objects. Objects knocked off or pushed into the bin count "
+     "toward neither."),
+    ("Time per call", plots.timing_distributions,
+     "Wall time of each detect call and of each executed pick-and-place (log scale), on the machine that "
+     "ran it."),
+)
+
+
+def _img(png: bytes, alt: str) -> str:
+    return f'<img alt="{escape(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
+
+
+def _figure(heading: str, png: bytes, caption: str) -> list[str]:
+    return [f"<h2>{escape(heading)}</h2>", "<figure>", _img(png, heading),
+            f"<figcaption>{escape(caption)}</figcaption>", "</figure>"]
+
+
+def render_html_report(runs: Runs, title: str, comparisons: Sequence[Comparison] = ()) -> str:
+    """The page for ``runs`` (label -> (attempts, episodes)); ``comparisons``: paired B − A figures."""
+    if len(runs) == 1:
+        (att, eps), = runs.values()
+        tables = render_report(att, eps, "html", title=None)
+    else:
+        tables = render_comparison(runs, "html", title=None)
+    body = [f"<h1>{escape(title)}</h1>", tables]
+    has_episodes = any(len(eps) for _, eps in runs.values())
+    if has_episodes:
+        for heading, draw, caption in _FIGURES:
+            body += _figure(heading, draw(runs), caption)
+        for comp in comparisons:
+            body += _figure(f"Paired difference: {comp.paired.label_b} vs {comp.paired.label_a}",
+                            plots.paired_differences(comp),
+                            "B − A per track and rate on the episodes both runs played (same suite and seeds), "
+                            f"with {comp.level:.0%} paired-bootstrap intervals over episodes "
+                            f"({comp.resamples} resamples); green or red: the interval excludes 0.")
+    return "\n".join(["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+                      f"<title>{escape(title)}</title>", f"<style>{_STYLE}</style>",
+                      f"<script>{_CHECK}</script>", "</head>", "<body>", *body, "</body>", "</html>"]) + "\n"
