@@ -23,6 +23,7 @@ __all__ = [
     "EndReason",
     "Outcome",
     "OUTCOMES",
+    "OUTCOME_COLOURS",
     "HARNESS_OUTCOMES",
     "END_REASONS",
     "ROBOT_PARTS",
@@ -75,6 +76,13 @@ raised or returned invalid grasps; sim_error = the simulation failed (unstable p
 
 HARNESS_OUTCOMES: frozenset[str] = frozenset({"ik_failure", "sim_error"})
 """Outcomes that are failures of the harness (controller, physics), not of the detector."""
+
+OUTCOME_COLOURS: dict[str, str] = {
+    "success": "#2ca02c", "missed": "#bcbd22", "slipped": "#ff7f0e", "dropped": "#e377c2",
+    "unreachable": "#7f7f7f", "collision": "#d62728", "ik_failure": "#8c564b", "no_grasp": "#c7c7c7",
+    "detector_error": "#9467bd", "sim_error": "#17becf",
+}
+"""One display colour per outcome (RGB hex), the same in report figures and attempt thumbnails."""
 
 END_REASONS: tuple[str, ...] = tuple(r.value for r in EndReason)
 """Why an episode ended: cleared = every object was placed in the bin by a grasp; emptied = no

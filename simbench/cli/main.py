@@ -115,7 +115,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         name = Path(args.runs[0]).name
         title = (f"simbench — {name}" + (PRIVILEGED_LABEL if privileged[name] else "") + (
             SEALED_LABEL if sealed[name] else "")) if len(runs) == 1 else "simbench — " + ", ".join(runs)
-        print(render_html_report(runs, title, comparisons), end="")
+        print(render_html_report(runs, title, comparisons, run_dirs=dict(zip(runs, map(Path, args.runs)))), end="")
     elif len(runs) == 1:
         (att, eps), = runs.values()
         name = Path(args.runs[0]).name
@@ -271,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Ray cluster address for --backend ray (default: start a local Ray)")
     p.add_argument("--detect-timeout", type=_nonneg_float, default=None,
                    help="seconds a detect() call may take before it is a detector_error (default 30; 0 = no limit)")
+    p.add_argument("--no-thumbnails", dest="thumbnails", action="store_false",
+                   help="do not keep thumbnails/<track>-sNN-tNN-aNN.jpg per attempt (the frame the detector saw and "
+                        "the grasp executed, ~6 kB each; report.html's failure gallery shows them)")
     p.add_argument("--video", action="store_true",
                    help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
     p.add_argument("--sealed", action="store_true",

@@ -9,6 +9,11 @@ With several runs, each run after the first that pairs with it (same suite confi
 and seeds, :func:`simbench.evaluation.compare.pair_runs`) adds a paired-difference figure
 against the first.
 
+The failure gallery shows, per run, track and outcome, the first :data:`GALLERY_PER_OUTCOME`
+attempts (by scene, trial, attempt) whose thumbnail the run kept
+(:mod:`simbench.harness.thumbnail`): the frame and depth the detector saw, the grasp drawn in
+the outcome's colour. Failures come first, successes last.
+
 A load handler records how many images decoded in ``<body data-images="OK/TOTAL">``, so a
 headless browser can check the page (``tests/evaluation/test_html_report.py``).
 """
@@ -18,14 +23,19 @@ from __future__ import annotations
 import base64
 from collections.abc import Callable, Mapping, Sequence
 from html import escape
+from pathlib import Path
 
 import pandas as pd
 
+from simbench.api.records import OUTCOMES
 from simbench.evaluation import plots
 from simbench.evaluation.compare import Comparison
 from simbench.evaluation.report import render_comparison, render_report
+from simbench.harness.thumbnail import thumbnail_path
 
-__all__ = ["render_html_report"]
+__all__ = ["GALLERY_PER_OUTCOME", "render_html_report"]
+
+GALLERY_PER_OUTCOME = 4
 
 Runs = Mapping[str, tuple[pd.DataFrame, pd.DataFrame]]
 
@@ -38,6 +48,8 @@ th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
 th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; }
 figcaption { font-size: 0.85em; color: #555; max-width: 900px; }
+.thumbs { display: flex; flex-wrap: wrap; gap: 8px; } .thumbs figure { margin: 0; }
+.thumbs figcaption { font-size: 0.75em; }
 """
 _CHECK = """
 window.addEventListener("load", function () {
@@ -67,8 +79,8 @@ _FIGURES: tuple[tuple[str, Callable[[Runs], bytes], str], ...] = (
 )
 
 
-def _img(png: bytes, alt: str) -> str:
-    return f'<img alt="{escape(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
+def _img(data: bytes, alt: str, kind: str = "png") -> str:
+    return f'<img alt="{escape(alt)}" src="data:image/{kind};base64,{base64.b64encode(data).decode("ascii")}">'
 
 
 def _figure(heading: str, png: bytes, caption: str) -> list[str]:
@@ -76,8 +88,35 @@ def _figure(heading: str, png: bytes, caption: str) -> list[str]:
             f"<figcaption>{escape(caption)}</figcaption>", "</figure>"]
 
 
-def render_html_report(runs: Runs, title: str, comparisons: Sequence[Comparison] = ()) -> str:
-    """The page for ``runs`` (label -> (attempts, episodes)); ``comparisons``: paired B − A figures."""
+def _gallery(label: str, attempts: pd.DataFrame, run_dir: Path) -> list[str]:
+    """Thumbnails per track and outcome (failures first), or nothing when the run kept none."""
+    out: list[str] = []
+    order = [o for o in OUTCOMES if o != "success"] + ["success"]
+    rows = attempts.sort_values(["track", "scene", "trial", "attempt"])
+    for track in dict.fromkeys(rows["track"]):
+        for outcome in order:
+            picked = []
+            for r in rows[(rows["track"] == track) & (rows["outcome"] == outcome)].itertuples():
+                path = thumbnail_path(run_dir, (str(r.track), int(r.scene), int(r.trial)), int(r.attempt))
+                if path.is_file():
+                    what = f"scene {r.scene} · trial {r.trial} · attempt {r.attempt}"
+                    target = " ".join(x for x in (getattr(r, "target", ""), getattr(r, "material", "")) if x)
+                    picked.append(["<figure>", _img(path.read_bytes(), f"{outcome}: {what}", "jpeg"),
+                                   f"<figcaption>{escape(what)}" + (f" · {escape(target)}" if target else "")
+                                   + "</figcaption>", "</figure>"])
+                if len(picked) == GALLERY_PER_OUTCOME:
+                    break
+            if picked:
+                n = int(((rows["track"] == track) & (rows["outcome"] == outcome)).sum())
+                out += [f"<h3>{escape(label)} · {escape(str(track))} · {escape(outcome)} "
+                        f"({len(picked)} of {n})</h3>", '<div class="thumbs">', *sum(picked, []), "</div>"]
+    return out
+
+
+def render_html_report(runs: Runs, title: str, comparisons: Sequence[Comparison] = (),
+                       run_dirs: Mapping[str, Path] | None = None) -> str:
+    """The page for ``runs`` (label -> (attempts, episodes)); ``comparisons``: paired B − A figures;
+    ``run_dirs``: label -> run directory, whose thumbnails make the gallery."""
     if len(runs) == 1:
         (att, eps), = runs.values()
         tables = render_report(att, eps, "html", title=None)
@@ -94,6 +133,13 @@ def render_html_report(runs: Runs, title: str, comparisons: Sequence[Comparison]
                             "B − A per track and rate on the episodes both runs played (same suite and seeds), "
                             f"with {comp.level:.0%} paired-bootstrap intervals over episodes "
                             f"({comp.resamples} resamples); green or red: the interval excludes 0.")
+        gallery = [line for label, path in (run_dirs or {}).items() if label in runs
+                   for line in _gallery(label, runs[label][0], Path(path))]
+        if gallery:
+            body += ["<h2>Failure gallery</h2>",
+                     "<p>Each attempt: the wrist frame and the depth the detector saw, the executed grasp drawn "
+                     "in its outcome's colour (fingers, palm and approach), the border in that colour.</p>",
+                     *gallery]
     return "\n".join(["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
                       f"<title>{escape(title)}</title>", f"<style>{_STYLE}</style>",
                       f"<script>{_CHECK}</script>", "</head>", "<body>", *body, "</body>", "</html>"]) + "\n"

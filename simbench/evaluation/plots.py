@@ -32,22 +32,16 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from simbench.api.records import OUTCOMES  # noqa: E402
+from simbench.api.records import OUTCOME_COLOURS, OUTCOMES  # noqa: E402
 from simbench.evaluation.breakdown import material_table  # noqa: E402
 from simbench.evaluation.compare import Comparison  # noqa: E402
 from simbench.evaluation.metrics import TOTAL, scene_table  # noqa: E402
 
-__all__ = ["OUTCOME_COLOURS", "completion_declutter", "outcome_bars", "paired_differences", "success_by_scene",
+__all__ = ["completion_declutter", "outcome_bars", "paired_differences", "success_by_scene",
            "timing_distributions"]
 
 Runs = Mapping[str, tuple[pd.DataFrame, pd.DataFrame]]
 
-# One colour per outcome, the same in every figure and in the gallery's frames.
-OUTCOME_COLOURS: dict[str, str] = {
-    "success": "#2ca02c", "missed": "#bcbd22", "slipped": "#ff7f0e", "dropped": "#e377c2",
-    "unreachable": "#7f7f7f", "collision": "#d62728", "ik_failure": "#8c564b", "no_grasp": "#c7c7c7",
-    "detector_error": "#9467bd", "sim_error": "#17becf",
-}
 _RUN_COLOURS = [plt.get_cmap("tab10")(i) for i in range(10)]
 DPI = 100
 

@@ -36,6 +36,7 @@ from simbench.control.executor import ExecutorConfig, PickPlaceExecutor, Simulat
 from simbench.control.ik import IKResult
 from simbench.harness.detector_call import call_detector
 from simbench.harness.judge import in_bin, judge_attempt, out_of_workspace
+from simbench.harness.thumbnail import attempt_thumbnail
 from simbench.sensing.camera import RGBDCamera, RGBDFrame
 from simbench.sensing.depth_noise import DepthNoise
 from simbench.world import robot
@@ -195,11 +196,20 @@ def select_grasp(rt: SceneRuntime, grasps: GraspSet, world_T_cam: np.ndarray
 
 
 def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
-                detect_timeout: float | None = None) -> tuple[EpisodeRecord, list[AttemptRecord]]:
+                detect_timeout: float | None = None,
+                thumbnails: list[tuple[int, bytes]] | None = None) -> tuple[EpisodeRecord, list[AttemptRecord]]:
     """Play one trial of the scene with ``detector``; physics state is reset first.
 
     ``detect_timeout`` (s) bounds each ``detect`` call; a call past it is a ``detector_error``.
+    ``thumbnails``: when given, gets (attempt, JPEG) per attempt: the frame the detector saw
+    and the grasp executed (:mod:`simbench.harness.thumbnail`).
     """
+
+    def thumbnail(obs: Observation, outcome: str, tcp: np.ndarray | None = None, width: float = 0.0) -> None:
+        if thumbnails is not None:
+            thumbnails.append((attempt, attempt_thumbnail(obs.rgb, obs.depth, obs.K, obs.world_T_cam, outcome,
+                                                          tcp, width)))
+
     t_episode = time.perf_counter()
     suite, info = rt.suite, rt.scene.info
     _, seeds = start_trial(rt.scene, rt.data, suite, trial, seed)
@@ -235,6 +245,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
         if error:
             records.append(AttemptRecord(**base, object="", outcome="detector_error", success=False,
                                          detect_s=detect_s))
+            thumbnail(obs, "detector_error")
             counted += 1
             fails_in_row += 1
             if limit_fail and fails_in_row >= limit_fail:
@@ -243,6 +254,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             continue
         if len(grasps) == 0:
             records.append(AttemptRecord(**base, object="", outcome="no_grasp", success=False, detect_s=detect_s))
+            thumbnail(obs, "no_grasp")
             end_reason = "no_grasp"
             break
         t0 = time.perf_counter()
@@ -251,6 +263,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
         if chosen is None:
             records.append(AttemptRecord(**base, object="", outcome="unreachable", success=False,
                                          n_grasps=len(grasps), detect_s=detect_s, ik_s=ik_check_s))
+            thumbnail(obs, "unreachable")
             counted += 1
             end_reason = "no_grasp"
             break
@@ -267,6 +280,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
                                          score=float(grasps.scores[row]), width=float(grasps.widths[row]),
                                          n_grasps=len(grasps), detect_s=detect_s,
                                          exec_s=time.perf_counter() - t0))
+            thumbnail(obs, "sim_error", tcp, float(grasps.widths[row]))
             end_reason = "sim_error"
             break
         exec_s = time.perf_counter() - t0
@@ -302,6 +316,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             width=float(grasps.widths[row]), n_grasps=len(grasps), n_objects_lifted=verdict.n_lifted,
             detect_s=detect_s, exec_s=exec_s, physics_s=rt.executor.timings.physics_s,
             ik_s=rt.executor.timings.ik_s + ik_check_s))
+        thumbnail(obs, verdict.outcome, tcp, float(grasps.widths[row]))
         counted += int(is_counted(verdict.outcome))
         successes += int(success)
         fails_in_row = 0 if success else fails_in_row + 1

@@ -3,8 +3,10 @@
 Run directory: ``manifest.json`` (configuration and its hash, seeds, versions,
 git revision, machine, one entry per session), ``results.jsonl`` (the crash-safe store,
 :mod:`simbench.runtime.store`), and derived from it ``attempts.parquet``,
-``episodes.parquet``, ``report.md``, ``table4.csv``, ``table4.tex`` (and ``videos/`` with
-``--video``). The derived files are rewritten atomically (temp file + rename) at most once
+``episodes.parquet``, ``report.md``, ``report.html``, ``table4.csv``, ``table4.tex``,
+``thumbnails/`` (one JPEG per attempt, :mod:`simbench.harness.thumbnail`; not with
+``--no-thumbnails``)
+and ``videos/`` with ``--video``. The derived files are rewritten atomically (temp file + rename) at most once
 a second while running and at the end; rows are sorted by (track, scene, trial, attempt)
 so they do not depend on which worker finished first.
 
@@ -35,6 +37,7 @@ import pandas as pd
 from simbench.evaluation.report import PRIVILEGED_LABEL, SEALED_LABEL, render_report
 from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.files import atomic_path, atomic_write
+from simbench.harness.thumbnail import thumbnail_path
 from simbench.runtime.probe import DetectorInfo, describe_detector, worker_detector
 from simbench.runtime.progress import PlainProgress, Progress
 from simbench.runtime.scheduler import RunCallbacks, RunStats, run_episodes
@@ -115,6 +118,7 @@ class RunOptions:
     backend: str = "local"
     ray_address: str | None = None
     video: bool = False
+    thumbnails: bool = True  # thumbnails/<track>-sNN-tNN-aNN.jpg per attempt (a few kB each)
     retries: int = 1  # a worker death retries its episode this many times
     sealed: bool = False  # run the detector behind the protocol in its own process
     episode_timeout: float | None = None  # s; None = a generous default from the suite
@@ -261,7 +265,8 @@ def write_tables(out: Path, store: ResultsStore, tracks: tuple[str, ...], title:
     _write_atomic(out / "table4.tex", render_report(att, eps, "tex", title=title))
     if html:
         from simbench.evaluation.html_report import render_html_report
-        _write_atomic(out / "report.html", render_html_report({out.name: (att, eps)}, title))
+        _write_atomic(out / "report.html", render_html_report({out.name: (att, eps)}, title,
+                                                             run_dirs={out.name: out}))
     return md
 
 
@@ -331,6 +336,10 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
             assert r.episode is not None
             store.add_episode(StoredEpisode(key=r.key, episode=r.episode, attempts=r.attempts, errors=r.errors,
                                             info={"pid": r.pid, "tries": tries, "error_kinds": r.error_kinds}))
+            for attempt, jpeg in r.thumbnails:  # by-products: no fsync (a crash may lose a few)
+                path = thumbnail_path(out, r.key, attempt)
+                path.parent.mkdir(exist_ok=True)
+                atomic_write(path, jpeg)
             display.episode(r.episode, r.attempts)
             rewrite()
 
@@ -339,7 +348,7 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
             display.failed(f"{key[0]} scene {key[1]} trial {key[2]}", reason)
 
         spec = WorkerSpec(suite=cfg.suite, detector=worker_detector(cfg.detector, opts.sealed), seed=cfg.seed, detect_timeout=cfg.detect_timeout,
-                          video_dir=str(out / "videos") if opts.video else None)
+                          video_dir=str(out / "videos") if opts.video else None, thumbnails=opts.thumbnails)
         callbacks = RunCallbacks(on_result=on_result, on_failed=on_failed, on_note=display.note,
                                  on_tick=display.tick)
         try:

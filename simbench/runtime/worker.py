@@ -48,6 +48,7 @@ class WorkerSpec:
     seed: int
     detect_timeout: float | None = None
     video_dir: str | None = None
+    thumbnails: bool = False  # return each attempt's thumbnail JPEG (simbench.harness.thumbnail)
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class EpisodeResult:
     errors: dict[int, str] = field(default_factory=dict)  # attempt -> detector error reason
     error_kinds: dict[int, str] = field(default_factory=dict)  # attempt -> raised/invalid/timeout
     error: str = ""  # the episode could not be played (a harness exception)
+    thumbnails: tuple[tuple[int, bytes], ...] = ()  # (attempt, JPEG), for the driver to store
     pid: int = 0
     built_scene: bool = False  # this episode had to build its scene's runtime
     cpu_s: float = 0.0  # CPU time of the worker process spent on this episode (all its threads)
@@ -125,11 +127,12 @@ class EpisodeWorker:
         except Exception as exc:  # noqa: BLE001 - a scene that cannot be built fails its episode only
             return EpisodeResult(key, None, error=f"scene build failed: {type(exc).__name__}: {exc}", pid=pid)
         video = self._video(rt, key)
+        thumbs: list[tuple[int, bytes]] | None = [] if self.spec.thumbnails else None
         try:
             with recording(video.on_detect if video else None) as calls:
                 try:
                     episode, attempts = run_episode(rt, self.detector, trial, self.spec.seed,
-                                                    detect_timeout=self.spec.detect_timeout)
+                                                    detect_timeout=self.spec.detect_timeout, thumbnails=thumbs)
                 except SimulationError:  # diverged outside an attempt (the executor catches its own)
                     episode, attempts = self._sim_error_episode(rt, key), []
         except Exception as exc:  # noqa: BLE001 - a harness bug fails this episode, not the run
@@ -147,7 +150,8 @@ class EpisodeWorker:
                 kinds[a.attempt] = calls[a.attempt - 1].kind
         if video:
             self._finish_video(video, key, episode, attempts)
-        return EpisodeResult(key, episode, tuple(attempts), errors, kinds, pid=pid, built_scene=built)
+        return EpisodeResult(key, episode, tuple(attempts), errors, kinds, pid=pid, built_scene=built,
+                             thumbnails=tuple(thumbs or ()))
 
     def _sim_error_episode(self, rt: Any, key: EpisodeKey) -> EpisodeRecord:
         track, scene, trial = key
