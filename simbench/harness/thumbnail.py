@@ -81,8 +81,11 @@ def attempt_thumbnail(rgb: NDArray[np.uint8], depth: NDArray[np.floating], K: ND
                       tcp: NDArray[np.float64] | None = None, width: float = 0.0) -> bytes:
     """The attempt's 320 × 120 JPEG (bytes); ``tcp``/``width``: the executed grasp, if any."""
     h, w = depth.shape
-    panels = [cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR), _colourise(np.asarray(depth))]
-    panels = [cv2.resize(p, SIZE, interpolation=cv2.INTER_AREA) for p in panels]
+    # Downscale first (area-averaged colour; nearest depth, so invalid pixels stay 0), then
+    # colour: a few ms per attempt.
+    small_rgb = cv2.resize(np.ascontiguousarray(rgb), SIZE, interpolation=cv2.INTER_AREA)
+    small_depth = cv2.resize(np.asarray(depth, np.float32), SIZE, interpolation=cv2.INTER_NEAREST)
+    panels = [cv2.cvtColor(small_rgb, cv2.COLOR_RGB2BGR), _colourise(small_depth)]
     colour = _hex_bgr(OUTCOME_COLOURS.get(outcome, "#333333"))
     if tcp is not None:
         segs = gripper_polyline(np.asarray(tcp, float), width).reshape(-1, 3)
