@@ -127,6 +127,42 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Re-simulate one recorded episode; exit 1 when its outcomes differ from the recorded ones."""
+    from simbench.runtime.replay import ReplayError, replay_episode
+
+    try:
+        r = replay_episode(Path(args.run), args.track, args.scene, args.trial,
+                           video=Path(args.video) if args.video else None, attempt=args.attempt)
+    except ReplayError as exc:
+        raise UsageError(str(exc)) from None
+    what = f"{args.track} scene {args.scene} trial {args.trial}"
+    outcomes = " ".join(o for _, o, _ in r.replayed)
+    if r.video:
+        print(f"video: {r.video}")
+    if r.identical:
+        print(f"replay {what}: {len(r.replayed)} attempts, identical to the recorded ones: {outcomes}")
+        return 0
+    print(f"replay {what}: differs from the recorded episode: " + "; ".join(r.differences))
+    return 1
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """Play an episode in mujoco.viewer, or record it (--record) where there is no display."""
+    from simbench.harness.viewer import NoDisplay, record_episode, view_episode
+
+    if args.record:
+        path = record_episode(args.suite, args.track, args.scene, args.trial, args.seed, args.detector,
+                              Path(args.record))
+        print(f"video: {path}")
+        return 0
+    try:
+        view_episode(args.suite, args.track, args.scene, args.trial, args.seed, args.detector, hold=not args.close)
+    except NoDisplay as exc:
+        raise UsageError(str(exc)) from None
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     """Paired B - A differences per track; with --fail-if-worse, exit 1 when B is significantly worse."""
     from simbench.evaluation.compare import CompareError, compare_runs, render_comparison, worse_reasons
@@ -274,12 +310,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-thumbnails", dest="thumbnails", action="store_false",
                    help="do not keep thumbnails/<track>-sNN-tNN-aNN.jpg per attempt (the frame the detector saw and "
                         "the grasp executed, ~6 kB each; report.html's failure gallery shows them)")
-    p.add_argument("--video", action="store_true",
-                   help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes")
+    p.add_argument("--video", nargs="?", const="all", default=None, choices=["all", "failures"],
+                   help="write videos/<track>-sceneNN-trialNN.mp4 per episode: wrist and outside views, outcomes; "
+                        "'--video failures' keeps only episodes with a failed attempt")
     p.add_argument("--sealed", action="store_true",
                    help="run the detector in its own fresh interpreter behind the detector protocol, so it "
                         "provably sees only the frame (docs/protocol.md); privileged detectors refuse")
     p.set_defaults(func=cmd_run, renders=True)
+
+    p = sub.add_parser("replay", help="play one recorded episode again from its seeds, with the run's detector; "
+                                      "check its outcomes against the recorded ones, optionally as a video")
+    p.add_argument("run", help="run directory")
+    p.add_argument("--track", required=True, help="track of the episode")
+    p.add_argument("--scene", type=_positive_int, required=True, help="scene index (1-based)")
+    p.add_argument("--trial", type=_nonneg_int, required=True, help="trial index (0-based)")
+    p.add_argument("--attempt", type=_positive_int, default=None, help="film only this attempt (the episode is "
+                                                                       "still played from its start)")
+    p.add_argument("--video", default=None, help="write the replay as this MP4 (wrist | outside view)")
+    p.set_defaults(func=cmd_replay, renders=True)
+
+    p = sub.add_parser("view", help="watch an episode in MuJoCo's viewer (needs a display), or --record it")
+    p.add_argument("--suite", default="table4", help="suite (default table4)")
+    p.add_argument("--track", default="general", help="track (default general)")
+    p.add_argument("--scene", type=_positive_int, default=1, help="scene index (default 1)")
+    p.add_argument("--trial", type=_nonneg_int, default=0, help="trial index (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    p.add_argument("--detector", default="oracle", help="detector (default oracle)")
+    p.add_argument("--record", default=None, help="write the episode as this MP4 instead (works without a display)")
+    p.add_argument("--close", action="store_true", help="close the viewer when the episode ends")
+    p.set_defaults(func=cmd_view, renders=True)
 
     p = sub.add_parser("doctor", help="check this machine: versions, CPUs, which offscreen GL backend renders "
                                       "(egl, osmesa) and how fast, where assets and caches are; a fix per failure")

@@ -97,7 +97,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.ray_address and args.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
     opts = RunOptions(workers=args.workers or os.cpu_count() or 1, backend=args.backend,
-                      ray_address=args.ray_address, video=args.video, sealed=args.sealed,
+                      ray_address=args.ray_address, video=args.video is not None,
+                      video_failures_only=args.video == "failures", sealed=args.sealed,
                       thumbnails=args.thumbnails)
     try:
         result = run_benchmark(cfg, out, progress=make_progress(sys.stderr), options=opts, detector=detector)

@@ -61,6 +61,7 @@ class EpisodeVideo:
     rt: Any  # SceneRuntime (typed loosely: this module must not import the episode loop)
     path: Path
     options: VideoOptions = field(default_factory=VideoOptions)
+    only_attempt: int | None = None  # keep the frames of this attempt alone (``simbench replay --attempt``)
 
     def __post_init__(self) -> None:
         o, model = self.options, self.rt.scene.model
@@ -105,12 +106,18 @@ class EpisodeVideo:
             self._frames.append(_Frame(self._attempt, jpeg.tobytes()))
 
     # -- output -----------------------------------------------------------------------------
+    def discard(self) -> None:
+        """Detach and free the renderer without writing anything."""
+        self.rt.executor.__dict__.pop("_physics", None)
+        self._renderer.close()
+        self._frames = []
+
     def finish(self, episode: EpisodeRecord | None, attempts: list[AttemptRecord]) -> Path | None:
         """Overlay the outcomes, encode the MP4 (atomically), and detach; None when no frames."""
-        self.rt.executor.__dict__.pop("_physics", None)
         self.capture(self.rt.data)  # the final state
-        self._renderer.close()
-        if not self._frames:
+        frames = [f for f in self._frames if self.only_attempt is None or f.attempt == self.only_attempt]
+        self.discard()
+        if not frames:
             return None
         outcomes = {a.attempt: a.outcome for a in attempts}
         o = self.options
@@ -119,7 +126,7 @@ class EpisodeVideo:
         with atomic_path(self.path, suffix=".mp4") as tmp:
             writer = _Writer(tmp, size, o.fps)
             try:
-                for f in self._frames:
+                for f in frames:
                     bgr = cv2.imdecode(np.frombuffer(f.jpeg, np.uint8), cv2.IMREAD_COLOR)
                     writer.write(_overlay(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), f.attempt, outcomes, episode))
             finally:

@@ -118,6 +118,7 @@ class RunOptions:
     backend: str = "local"
     ray_address: str | None = None
     video: bool = False
+    video_failures_only: bool = False  # with video: keep only episodes with a failed attempt
     thumbnails: bool = True  # thumbnails/<track>-sNN-tNN-aNN.jpg per attempt (a few kB each)
     retries: int = 1  # a worker death retries its episode this many times
     sealed: bool = False  # run the detector behind the protocol in its own process
@@ -348,7 +349,8 @@ def run_benchmark(cfg: RunConfig, out: Path, progress: Progress | Callable[[str]
             display.failed(f"{key[0]} scene {key[1]} trial {key[2]}", reason)
 
         spec = WorkerSpec(suite=cfg.suite, detector=worker_detector(cfg.detector, opts.sealed), seed=cfg.seed, detect_timeout=cfg.detect_timeout,
-                          video_dir=str(out / "videos") if opts.video else None, thumbnails=opts.thumbnails)
+                          video_dir=str(out / "videos") if opts.video else None,
+                          video_failures_only=opts.video_failures_only, thumbnails=opts.thumbnails)
         callbacks = RunCallbacks(on_result=on_result, on_failed=on_failed, on_note=display.note,
                                  on_tick=display.tick)
         try:

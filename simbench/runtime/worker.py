@@ -48,6 +48,7 @@ class WorkerSpec:
     seed: int
     detect_timeout: float | None = None
     video_dir: str | None = None
+    video_failures_only: bool = False  # keep only videos of episodes with a failed attempt
     thumbnails: bool = False  # return each attempt's thumbnail JPEG (simbench.harness.thumbnail)
 
 
@@ -149,7 +150,10 @@ class EpisodeWorker:
                 errors[a.attempt] = calls[a.attempt - 1].error  # one detect call per attempt
                 kinds[a.attempt] = calls[a.attempt - 1].kind
         if video:
-            self._finish_video(video, key, episode, attempts)
+            if self.spec.video_failures_only and attempts and all(a.success for a in attempts):
+                video.discard()
+            else:
+                self._finish_video(video, key, episode, attempts)
         return EpisodeResult(key, episode, tuple(attempts), errors, kinds, pid=pid, built_scene=built,
                              thumbnails=tuple(thumbs or ()))
 
