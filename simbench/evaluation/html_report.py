@@ -69,10 +69,10 @@ _FIGURES: tuple[tuple[str, Callable[[Runs], bytes], str], ...] = (
      "Share of attempt rows per outcome, per track and, where a track mixes materials, per target material. "
      "Collisions, ik_failure and sim_error are whose failure it was: the detector's grasp, the controller, "
      "the physics."),
-    ("Completion and declutter", plots.completion_declutter,
-     "Completion: episodes in which every object ended in the bin through a grasp of that episode. "
-     "Declutter: objects placed by a grasp over objects. Objects knocked off or pushed into the bin count "
-     "toward neither."),
+    ("Per track", plots.track_totals,
+     "Success over counted attempts; completion: episodes in which every object ended in the bin through a "
+     "grasp of that episode; declutter: objects placed by a grasp over objects. Objects knocked off or pushed "
+     "into the bin count toward neither."),
     ("Time per call", plots.timing_distributions,
      "Wall time of each detect call and of each executed pick-and-place (log scale), on the machine that "
      "ran it."),

@@ -8,8 +8,8 @@ number printed under it never disagree:
   run, the Wilson 95 % interval over attempts as the error bar;
 - :func:`outcome_bars`: where the attempt rows went, as stacked shares per (run, track), and
   per target material on tracks that mix materials;
-- :func:`completion_declutter`: completion (Wilson interval over episodes) and declutter per
-  track and run;
+- :func:`track_totals`: success (Wilson interval over attempts), completion (Wilson interval
+  over episodes) and declutter per track and run;
 - :func:`timing_distributions`: ``detect_s`` and ``exec_s`` per attempt, box plots on a log
   axis per run;
 - :func:`paired_differences`: B − A per track and rate with the paired-bootstrap interval of
@@ -37,8 +37,7 @@ from simbench.evaluation.breakdown import material_table  # noqa: E402
 from simbench.evaluation.compare import Comparison  # noqa: E402
 from simbench.evaluation.metrics import TOTAL, scene_table  # noqa: E402
 
-__all__ = ["completion_declutter", "outcome_bars", "paired_differences", "success_by_scene",
-           "timing_distributions"]
+__all__ = ["outcome_bars", "paired_differences", "success_by_scene", "timing_distributions", "track_totals"]
 
 Runs = Mapping[str, tuple[pd.DataFrame, pd.DataFrame]]
 
@@ -145,23 +144,24 @@ def outcome_bars(runs: Runs) -> bytes:
     return _png(fig)
 
 
-def completion_declutter(runs: Runs) -> bytes:
+def track_totals(runs: Runs) -> bytes:
     tracks = _tracks(runs)
     totals = {name: scene_table(a, e).query("scene == @TOTAL").set_index("track").reindex(tracks)
               for name, (a, e) in runs.items()}
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.2), squeeze=False)
-    comp = [t["completion_rate"].to_numpy(float) * 100 for t in totals.values()]
-    comp_err = [_err(t["completion_ci_low"], t["completion_ci_high"], t["completion_rate"]) for t in totals.values()]
-    _grouped_bars(axes[0][0], tracks, comp, comp_err, list(totals))
-    axes[0][0].set_title("completion (Wilson 95 %)")
-    decl = [t["declutter_rate"].to_numpy(float) * 100 for t in totals.values()]
-    _grouped_bars(axes[0][1], tracks, decl, None, list(totals))
-    axes[0][1].set_title("declutter")
-    for ax in axes[0]:
+    panels = (("success (Wilson 95 % over attempts)", "success_rate", "ci_low", "ci_high"),
+              ("completion (Wilson 95 % over episodes)", "completion_rate", "completion_ci_low", "completion_ci_high"),
+              ("declutter", "declutter_rate", None, None))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.4), squeeze=False)
+    for ax, (title, col, lo, hi) in zip(axes[0], panels):
+        vals = [t[col].to_numpy(float) * 100 for t in totals.values()]
+        errs = None if lo is None else [_err(t[lo], t[hi], t[col]) for t in totals.values()]
+        _grouped_bars(ax, tracks, vals, errs, list(totals))
+        ax.set_title(title, fontsize=10)
         ax.set_ylim(0, 105)
         ax.set_ylabel("%")
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=8, loc="lower left")
+    axes[0][0].legend(fontsize=7, loc="upper left", ncol=2 if len(runs) > 4 else 1)
+    fig.tight_layout()
     return _png(fig)
 
 

@@ -19,7 +19,7 @@ from simbench.evaluation.html_report import GALLERY_PER_OUTCOME, render_html_rep
 from simbench.evaluation.tables import read_attempts, read_episodes
 
 IMG = re.compile(r'<img alt="([^"]*)" src="data:image/(?:png|jpeg);base64,([A-Za-z0-9+/=]+)">')
-FIGURES = {"Success per scene", "Outcomes", "Completion and declutter", "Time per call"}
+FIGURES = {"Success per scene", "Outcomes", "Per track", "Time per call"}
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
