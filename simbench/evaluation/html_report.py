@@ -43,7 +43,7 @@ _STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1150px;
        color: #222; padding: 0 1em; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
-table { border-collapse: collapse; font-size: 0.85em; margin: 0.6em 0; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.6em 0; } .wide { overflow-x: auto; }
 th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
 th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; }
@@ -122,24 +122,26 @@ def render_html_report(runs: Runs, title: str, comparisons: Sequence[Comparison]
         tables = render_report(att, eps, "html", title=None)
     else:
         tables = render_comparison(runs, "html", title=None)
-    body = [f"<h1>{escape(title)}</h1>", tables]
-    has_episodes = any(len(eps) for _, eps in runs.values())
-    if has_episodes:
+    figures: list[str] = []
+    if any(len(eps) for _, eps in runs.values()):
         for heading, draw, caption in _FIGURES:
-            body += _figure(heading, draw(runs), caption)
+            figures += _figure(heading, draw(runs), caption)
         for comp in comparisons:
-            body += _figure(f"Paired difference: {comp.paired.label_b} vs {comp.paired.label_a}",
-                            plots.paired_differences(comp),
-                            "B − A per track and rate on the episodes both runs played (same suite and seeds), "
-                            f"with {comp.level:.0%} paired-bootstrap intervals over episodes "
-                            f"({comp.resamples} resamples); green or red: the interval excludes 0.")
-        gallery = [line for label, path in (run_dirs or {}).items() if label in runs
-                   for line in _gallery(label, runs[label][0], Path(path))]
-        if gallery:
-            body += ["<h2>Failure gallery</h2>",
-                     "<p>Each attempt: the wrist frame and the depth the detector saw, the executed grasp drawn "
-                     "in its outcome's colour (fingers, palm and approach), the border in that colour.</p>",
-                     *gallery]
+            figures += _figure(f"Paired difference: {comp.paired.label_b} vs {comp.paired.label_a}",
+                               plots.paired_differences(comp),
+                               "B − A per track and rate on the episodes both runs played (same suite and seeds), "
+                               f"with {comp.level:.0%} paired-bootstrap intervals over episodes "
+                               f"({comp.resamples} resamples); green or red: the interval excludes 0.")
+    gallery = [line for label, path in (run_dirs or {}).items() if label in runs
+               for line in _gallery(label, runs[label][0], Path(path))]
+    if gallery:
+        gallery = ["<h2>Failure gallery</h2>",
+                   "<p>Each attempt: the wrist frame and the depth the detector saw, the executed grasp drawn "
+                   "in its outcome's colour (fingers, palm and approach), the border in that colour.</p>", *gallery]
+    # One run: its Table 4 first, as in the paper. Several: the figures first, since a table per
+    # run side by side is wider than a page (it scrolls).
+    table_block = ['<div class="wide">', tables, "</div>"]
+    body = [f"<h1>{escape(title)}</h1>"] + (table_block + figures if len(runs) == 1 else figures + table_block) + gallery
     return "\n".join(["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
                       f"<title>{escape(title)}</title>", f"<style>{_STYLE}</style>",
                       f"<script>{_CHECK}</script>", "</head>", "<body>", *body, "</body>", "</html>"]) + "\n"

@@ -94,7 +94,9 @@ def success_by_scene(runs: Runs) -> bytes:
         ax.set_xlabel("scene")
         ax.set_ylabel("success rate (%)")
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=8, loc="lower left")
+    fig.tight_layout(rect=(0, 0, 1, 0.88))
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=9, frameon=False)
     return _png(fig)
 
 
@@ -160,8 +162,9 @@ def track_totals(runs: Runs) -> bytes:
         ax.set_ylim(0, 105)
         ax.set_ylabel("%")
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="upper left", ncol=2 if len(runs) > 4 else 1)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=9, frameon=False)
     return _png(fig)
 
 
