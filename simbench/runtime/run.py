@@ -266,8 +266,12 @@ def write_tables(out: Path, store: ResultsStore, tracks: tuple[str, ...], title:
     _write_atomic(out / "table4.tex", render_report(att, eps, "tex", title=title))
     if html:
         from simbench.evaluation.html_report import render_html_report
-        _write_atomic(out / "report.html", render_html_report({out.name: (att, eps)}, title,
-                                                             run_dirs={out.name: out}))
+        try:
+            page = render_html_report({out.name: (att, eps)}, title, run_dirs={out.name: out})
+        except Exception as exc:  # noqa: BLE001 - the page is a by-product; the tables above stand
+            print(f"simbench: report.html not written: {type(exc).__name__}: {exc}", file=sys.stderr)
+        else:
+            _write_atomic(out / "report.html", page)
     return md
 
 
