@@ -52,6 +52,14 @@ def _png(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
+def _png_with_run_legend(fig: Figure, ax: plt.Axes, top: float) -> bytes:
+    """The figure with one legend of the runs above its panels (the bars stay uncovered)."""
+    fig.tight_layout(rect=(0, 0, 1, top))
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=9, frameon=False)
+    return _png(fig)
+
+
 def _tracks(runs: Runs) -> list[str]:
     order = ("transparent", "general")
     seen = list(dict.fromkeys(t for _, eps in runs.values() for t in eps["track"].unique()))
@@ -94,10 +102,7 @@ def success_by_scene(runs: Runs) -> bytes:
         ax.set_xlabel("scene")
         ax.set_ylabel("success rate (%)")
         ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout(rect=(0, 0, 1, 0.88))
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=9, frameon=False)
-    return _png(fig)
+    return _png_with_run_legend(fig, axes[0][0], top=0.88)
 
 
 def _stacked(ax: plt.Axes, rows: list[tuple[str, dict[str, int]]], title: str) -> None:
@@ -162,10 +167,7 @@ def track_totals(runs: Runs) -> bytes:
         ax.set_ylim(0, 105)
         ax.set_ylabel("%")
         ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout(rect=(0, 0, 1, 0.9))
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=9, frameon=False)
-    return _png(fig)
+    return _png_with_run_legend(fig, axes[0][0], top=0.9)
 
 
 def timing_distributions(runs: Runs) -> bytes:
