@@ -110,7 +110,11 @@ class AttemptRecord:
     ``""`` when nothing was executed); ``n_objects_lifted`` counts the objects carried into
     the bin (2 when a grasp took two at once); ``hit_part`` / ``hit_thing`` are the first
     contact of a ``collision`` (see :data:`ROBOT_PARTS`, :data:`HIT_THINGS`; ``""``
-    otherwise)."""
+    otherwise). The executed grasp's geometry, NaN when none was executed: ``tilt_deg`` the
+    approach's angle from straight down, ``grasp_depth`` the detector's depth along it (m),
+    ``aim_dist_mm`` the pad centre's distance to the target's bounding boxes (0 inside),
+    ``below_top_mm`` how far the pad centre was below the target's top, and ``closed_width``
+    the pad separation where closing stopped (m; about 0 for a miss)."""
 
     track: str
     scene: int
@@ -128,6 +132,11 @@ class AttemptRecord:
     material: str = ""
     hit_part: str = ""
     hit_thing: str = ""
+    tilt_deg: float = math.nan
+    grasp_depth: float = math.nan
+    aim_dist_mm: float = math.nan
+    below_top_mm: float = math.nan
+    closed_width: float = math.nan
     detect_s: float = 0.0
     exec_s: float = 0.0
     physics_s: float = 0.0

@@ -150,22 +150,31 @@ def scene_frame(suite: Suite, track: str, scene: int, trial: int = 0, seed: int 
     return obs
 
 
-def aimed_object(rt: SceneRuntime, point: np.ndarray, active: np.ndarray) -> int:
-    """The active object whose collision geometry is nearest to ``point`` (world), or -1.
+def aimed_object(rt: SceneRuntime, point: np.ndarray, active: np.ndarray) -> tuple[int, float, float]:
+    """The active object whose collision geometry is nearest to ``point`` (world), or -1;
+    that distance (m) and the object's top (world z; NaN without an object).
 
     Distance to each collision geom's oriented bounding box (``geom_aabb`` in the geom frame):
-    ``|max(|R^T (p - x) - c| - h, 0)|``; 0 inside. The grasp's target for outcome bookkeeping.
+    ``|max(|R^T (p - x) - c| - h, 0)|``; 0 inside. The box's top is
+    ``x_z + R_z·c + |R_z|·h`` (``R_z`` the third row of the geom's rotation). The grasp's
+    target for outcome bookkeeping and the attempt's grasp geometry.
     """
     m, d = rt.scene.model, rt.data
     owner = np.asarray(rt.scene.info.geom_object)
     geoms = np.flatnonzero((owner >= 0) & active[np.clip(owner, 0, None)])
     if len(geoms) == 0:
-        return -1
+        return -1, math.nan, math.nan
     rel = point[None, :] - d.geom_xpos[geoms]
-    local = np.einsum("nji,nj->ni", d.geom_xmat[geoms].reshape(-1, 3, 3), rel)
+    R = d.geom_xmat[geoms].reshape(-1, 3, 3)
+    local = np.einsum("nji,nj->ni", R, rel)
     box = m.geom_aabb[geoms]
     dist = np.linalg.norm(np.maximum(np.abs(local - box[:, :3]) - box[:, 3:], 0.0), axis=1)
-    return int(owner[geoms[int(np.argmin(dist))]])
+    best = int(np.argmin(dist))
+    target = int(owner[geoms[best]])
+    mine = owner[geoms] == target
+    top = (d.geom_xpos[geoms, 2] + np.einsum("nj,nj->n", R[:, 2], box[:, :3])
+           + np.einsum("nj,nj->n", np.abs(R[:, 2]), box[:, 3:]))
+    return target, float(dist[best]), float(top[mine].max())
 
 
 def _wrist_turn(tcp: np.ndarray, home: np.ndarray) -> float:
@@ -268,9 +277,12 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             end_reason = "no_grasp"
             break
         row, tcp, _ik = chosen
-        aimed = aimed_object(rt, tcp[:3, 3], state.active)
+        aimed, aim_dist, target_top = aimed_object(rt, tcp[:3, 3], state.active)
         aim = dict(target=info.objects[aimed].name if aimed >= 0 else "",
-                   material=info.objects[aimed].material if aimed >= 0 else "")
+                   material=info.objects[aimed].material if aimed >= 0 else "",
+                   tilt_deg=float(np.degrees(np.arccos(np.clip(-tcp[2, 2], -1.0, 1.0)))),
+                   grasp_depth=float(grasps.depths[row]), aim_dist_mm=1e3 * aim_dist,
+                   below_top_mm=1e3 * (target_top - tcp[2, 3]))
         was_in_bin = in_bin(_positions(rt), suite.bin, info.table_height)
         t0 = time.perf_counter()
         try:
@@ -314,6 +326,7 @@ def run_episode(rt: SceneRuntime, detector: Detector, trial: int, seed: int,
             object=info.objects[verdict.target].name if verdict.target >= 0 else "",
             outcome=verdict.outcome, success=success, score=float(grasps.scores[row]),
             width=float(grasps.widths[row]), n_grasps=len(grasps), n_objects_lifted=verdict.n_lifted,
+            closed_width=float(result.final_opening),
             detect_s=detect_s, exec_s=exec_s, physics_s=rt.executor.timings.physics_s,
             ik_s=rt.executor.timings.ik_s + ik_check_s))
         thumbnail(obs, verdict.outcome, tcp, float(grasps.widths[row]))
