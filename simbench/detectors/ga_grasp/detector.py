@@ -100,6 +100,7 @@ class GAGraspDetectorConfig:
     hole_density: float = option(0.15, "share of missing depth around a grasp that adds hole_margin")
     input_fill_px: int = option(15, "network-input hole filling depth in pixels (0: off)")
     input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
+    deepen_to: float = option(0.0, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
 
 
 @register("ga_grasp")
@@ -115,6 +116,9 @@ class GAGraspDetector(Detector):
         width_margin, cloud, cloud_points, candidates = cfg.width_margin, cfg.cloud, cfg.cloud_points, cfg.candidates
         fill_holes_px, hole_margin, hole_density = cfg.fill_holes_px, cfg.hole_margin, cfg.hole_density
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
+        if cfg.deepen_to < 0:
+            raise ValueError(f"need deepen_to >= 0, got {cfg.deepen_to}")
+        self.deepen_to = cfg.deepen_to
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -161,6 +165,26 @@ class GAGraspDetector(Detector):
         stride = max(1, -(-int((seen > 0).sum()) // self.cloud_points))
         return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
 
+    def _widths_and_free(self, rows: np.ndarray, poses: np.ndarray, cloud: np.ndarray, tree: cKDTree,
+                         inferred: np.ndarray, valid: np.ndarray, K: np.ndarray,
+                         table_z: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Steps 4–5 for grasp ``rows`` (world ``poses``): the rows with their widths re-measured
+        on the world ``cloud`` (a copy), and which grippers are free of the cloud and table."""
+        rows = rows.copy()
+        if self.width == "cloud":
+            w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
+            if self.hole_margin and inferred.any():
+                # Grasps whose closing region holds filled-in points (glass, most often).
+                near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
+                if self.hole_density:
+                    near_hole &= local_hole_share(valid, K, rows[:, 13:16]) >= self.hole_density
+                w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
+            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
+        if not self.collision_check:
+            return rows, np.ones(len(rows), dtype=bool)
+        return rows, collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
+                                    geometry=DEFAULT_GEOMETRY, tree=tree)
+
     def detect(self, obs: Observation) -> GraspSet:
         depth = np.asarray(obs.depth, dtype=np.float32)
         valid = np.isfinite(depth) & (depth > 0)
@@ -195,23 +219,24 @@ class GAGraspDetector(Detector):
         poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
         cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
         tree = cKDTree(cloud)
-        if self.width == "cloud":
-            w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
-            if self.hole_margin and inferred.any():
-                # Grasps whose closing region holds filled-in points (glass, most often).
-                near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
-                if self.hole_density:
-                    near_hole &= local_hole_share(valid, obs.K, rows[:, 13:16]) >= self.hole_density
-                w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
-            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
-        keep = np.arange(len(rows))
-        if self.collision_check:
-            table_z = estimate_table_height(cloud[:, 2])
-            free = collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
-                                  geometry=DEFAULT_GEOMETRY, tree=tree)
-            keep = np.flatnonzero(free)
-            if keep.size == 0:
-                return GraspSet.empty()
+        table_z = estimate_table_height(cloud[:, 2]) if self.collision_check else None
+        check = (cloud, tree, inferred, valid, obs.K, table_z)
+        # Step 4b (deepen_to): each grasp takes the deepest of deepen_to, deepen_to − 1 cm, ...
+        # (down to its own depth) at which its gripper is free; the rest keep their own depth.
+        todo = np.ones(len(rows), dtype=bool)
+        for level in np.arange(self.deepen_to, 0.0, -0.01) if self.deepen_to else ():
+            i = np.flatnonzero(todo & (rows[:, 3] < level - 1e-6))
+            if i.size:
+                deeper = rows[i].copy()
+                deeper[:, 3] = level
+                deeper, free = self._widths_and_free(deeper, poses[i], *check)
+                rows[i[free]] = deeper[free]
+                todo[i[free]] = False
+        i = np.flatnonzero(todo)
+        rows[i], free = self._widths_and_free(rows[i], poses[i], *check)
+        keep = np.sort(np.concatenate([np.flatnonzero(~todo), i[free]]))
+        if keep.size == 0:
+            return GraspSet.empty()
         sel = keep[grasp_nms(R_w[keep], t_w[keep], rows[keep, 0], 0.03, 30.0, self.top_k)]
         out_rows = rows[sel]
         # Re-orthonormalise (float32 network output) so GraspSet.validate always passes.
