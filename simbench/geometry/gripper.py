@@ -45,6 +45,7 @@ __all__ = [
     "box_corners_world",
     "closing_region",
     "collision_free",
+    "closing_extent",
     "enclosing_widths",
     "gripper_boxes",
     "lowest_fingertip_z",
@@ -278,21 +279,19 @@ def closing_region(widths: ArrayLike, depths: ArrayLike,
     return c[:, None], h[:, None]
 
 
-def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
-                     margin: float = 0.005, geometry: GripperGeometry = DEFAULT_GEOMETRY,
-                     tree: cKDTree | None = None) -> FloatArray:
-    """``(N,)`` the width that encloses the points between the pads, NaN where there are none.
+def closing_extent(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
+                   geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                   tree: cKDTree | None = None) -> tuple[FloatArray, FloatArray]:
+    """``(N,)`` lowest and highest closing-axis coordinate ``y`` of the points between the pads.
 
-    The pads close symmetrically about the grasp centre, so the points they will meet are the
-    ones in the closing region at full opening (:func:`closing_region` with ``max_opening``)
-    and the width that just encloses them is ``2·max|y|``; ``margin`` is added (noisy depth,
-    the object's unseen far side) and the result clipped to ``max_opening``.
+    The points the pads will meet are the ones in the closing region at full opening
+    (:func:`closing_region` with ``max_opening``); NaN where there are none.
     """
     P, T, _, d = _as_inputs(points_world, grasp_poses_world, 0.0, depths)
     n = T.shape[0]
-    out = np.full(n, np.nan)
+    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
     if n == 0 or len(P) == 0:
-        return out
+        return lo, hi
     g = geometry
     c, h = closing_region(np.full(n, g.max_opening), d, g)
     c, h = c[:, 0], h[:, 0]
@@ -304,17 +303,30 @@ def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, dept
     dist, _ = tr.query(world, k=1, distance_upper_bound=radius)
     busy = np.flatnonzero(np.isfinite(dist))
     piece, rel, inside = _listed(tr, P, T, world, busy, radius, npc, c, h)
-    # Per-grasp max of |y| over its inside points (a point listed twice changes no maximum);
-    # −1 marks points outside the region, ``piece`` is sorted so one segmented reduction does it.
+    # Per-grasp min/max of y over its inside points (a point listed twice changes neither);
+    # ``piece`` is sorted, so one segmented reduction each does it.
     grasp = piece // npc
-    val = np.where(inside, np.abs(rel[:, 1]), -1.0)
-    half_w = np.full(n, -1.0)
     if len(grasp):
         starts = np.flatnonzero(np.r_[True, grasp[1:] != grasp[:-1]])
-        half_w[grasp[starts]] = np.maximum.reduceat(val, starts)
-    has = half_w >= 0
-    out[has] = np.minimum(2.0 * half_w[has] + margin, g.max_opening)
-    return out
+        first = grasp[starts]
+        hi[first] = np.maximum.reduceat(np.where(inside, rel[:, 1], -np.inf), starts)
+        lo[first] = np.minimum.reduceat(np.where(inside, rel[:, 1], np.inf), starts)
+    none = ~(hi >= lo)
+    lo[none], hi[none] = np.nan, np.nan
+    return lo, hi
+
+
+def enclosing_widths(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
+                     margin: float = 0.005, geometry: GripperGeometry = DEFAULT_GEOMETRY,
+                     tree: cKDTree | None = None) -> FloatArray:
+    """``(N,)`` the width that encloses the points between the pads, NaN where there are none.
+
+    The pads close symmetrically about the grasp centre, so the width that just encloses the
+    points they will meet (:func:`closing_extent`) is ``2·max|y|``; ``margin`` is added
+    (noisy depth, the object's unseen far side) and the result clipped to ``max_opening``.
+    """
+    lo, hi = closing_extent(points_world, grasp_poses_world, depths, geometry, tree)
+    return np.minimum(2.0 * np.maximum(-lo, hi) + margin, geometry.max_opening)
 
 
 def points_between_fingers(points_world: ArrayLike, grasp_poses_world: ArrayLike,

@@ -61,7 +61,7 @@ from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.geometry.antipodal import grasp_nms
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, collision_free, enclosing_widths
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, closing_extent, collision_free, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.nn.threads import torch_threads
 
@@ -101,6 +101,7 @@ class GAGraspDetectorConfig:
     input_fill_px: int = option(15, "network-input hole filling depth in pixels (0: off)")
     input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
     deepen_to: float = option(0.0, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
+    recentre: bool = option(False, "move each grasp midway between the points its pads will meet (step 4)")
 
 
 @register("ga_grasp")
@@ -118,7 +119,7 @@ class GAGraspDetector(Detector):
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
         if cfg.deepen_to < 0:
             raise ValueError(f"need deepen_to >= 0, got {cfg.deepen_to}")
-        self.deepen_to = cfg.deepen_to
+        self.deepen_to, self.recentre = cfg.deepen_to, cfg.recentre
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -166,13 +167,25 @@ class GAGraspDetector(Detector):
         return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
 
     def _widths_and_free(self, rows: np.ndarray, poses: np.ndarray, cloud: np.ndarray, tree: cKDTree,
-                         inferred: np.ndarray, valid: np.ndarray, K: np.ndarray,
-                         table_z: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """Steps 4–5 for grasp ``rows`` (world ``poses``): the rows with their widths re-measured
-        on the world ``cloud`` (a copy), and which grippers are free of the cloud and table."""
-        rows = rows.copy()
+                         inferred: np.ndarray, valid: np.ndarray, K: np.ndarray, table_z: float | None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Steps 4–5 for grasp ``rows`` and their world ``poses``: both (copies) with the widths
+        re-measured on the world ``cloud`` (and, with ``recentre``, the centres moved), and
+        which grippers are free of the cloud and the table."""
+        rows, poses = rows.copy(), poses.copy()
         if self.width == "cloud":
-            w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
+            if self.recentre:
+                # The pads close symmetrically about the centre: put it midway between the
+                # outermost points they will meet, so it encloses them instead of pinching
+                # the nearer side (a vessel's rim between a finger inside and one outside).
+                lo, hi = closing_extent(cloud, poses, rows[:, 3], DEFAULT_GEOMETRY, tree)
+                mid = np.where(np.isfinite(lo), 0.5 * (lo + hi), 0.0)
+                R_cam = rows[:, 4:13].reshape(-1, 3, 3)
+                rows[:, 13:16] += mid[:, None] * R_cam[:, :, 1]
+                poses[:, :3, 3] += mid[:, None] * poses[:, :3, 1]
+                w = np.minimum(hi - lo + self.width_margin, DEFAULT_GEOMETRY.max_opening)
+            else:
+                w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
             if self.hole_margin and inferred.any():
                 # Grasps whose closing region holds filled-in points (glass, most often).
                 near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
@@ -181,9 +194,9 @@ class GAGraspDetector(Detector):
                 w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
             rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
         if not self.collision_check:
-            return rows, np.ones(len(rows), dtype=bool)
-        return rows, collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
-                                    geometry=DEFAULT_GEOMETRY, tree=tree)
+            return rows, poses, np.ones(len(rows), dtype=bool)
+        return rows, poses, collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
+                                           geometry=DEFAULT_GEOMETRY, tree=tree)
 
     def detect(self, obs: Observation) -> GraspSet:
         depth = np.asarray(obs.depth, dtype=np.float32)
@@ -229,15 +242,15 @@ class GAGraspDetector(Detector):
             if i.size:
                 deeper = rows[i].copy()
                 deeper[:, 3] = level
-                deeper, free = self._widths_and_free(deeper, poses[i], *check)
-                rows[i[free]] = deeper[free]
+                deeper, moved, free = self._widths_and_free(deeper, poses[i], *check)
+                rows[i[free]], poses[i[free]] = deeper[free], moved[free]
                 todo[i[free]] = False
         i = np.flatnonzero(todo)
-        rows[i], free = self._widths_and_free(rows[i], poses[i], *check)
+        rows[i], poses[i], free = self._widths_and_free(rows[i], poses[i], *check)
         keep = np.sort(np.concatenate([np.flatnonzero(~todo), i[free]]))
         if keep.size == 0:
             return GraspSet.empty()
-        sel = keep[grasp_nms(R_w[keep], t_w[keep], rows[keep, 0], 0.03, 30.0, self.top_k)]
+        sel = keep[grasp_nms(R_w[keep], poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
         out_rows = rows[sel]
         # Re-orthonormalise (float32 network output) so GraspSet.validate always passes.
         u, _, vt = np.linalg.svd(out_rows[:, 4:13].reshape(-1, 3, 3))
