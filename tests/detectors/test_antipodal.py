@@ -17,6 +17,7 @@ from simbench.detectors.antipodal import AntipodalDetector
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     collision_free,
+    closing_extent,
     enclosing_widths,
     gripper_boxes,
     points_between_fingers,
@@ -183,6 +184,24 @@ def test_enclosing_widths_measure_the_points_between_the_pads() -> None:
     assert np.isnan(enclosing_widths(far, T[None], [d])[0])   # nothing between the pads
     edge = np.array([[0.04, 0.0, z]])   # inside the full opening: the stroke clips the width
     assert enclosing_widths(edge, T[None], [d], margin=0.02)[0] == DEFAULT_GEOMETRY.max_opening
+
+
+def test_closing_extent_is_the_span_of_the_points_between_the_pads() -> None:
+    T = _topdown(0.0, 0.0, 0.10, 0.0)
+    d = 0.03
+    z = 0.10 - d + 0.01
+    closing = T[:3, 1]
+    # A vessel's two walls 3.8 cm apart, the grasp centred on the near one: the span runs
+    # from the near wall's outside to the far wall's, not symmetric about the centre.
+    wall = np.array([[-0.003, 0.0, z], [0.003, 0.0, z], [0.035, 0.0, z], [0.041, 0.0, z]])
+    far = np.array([[0.0, 0.0, z + 0.05]])   # behind the pads
+    lo, hi = closing_extent(np.vstack([wall, far]), T[None], [d])
+    y = wall @ closing
+    np.testing.assert_allclose([lo[0], hi[0]], [y.min(), y.max()])
+    np.testing.assert_allclose(enclosing_widths(wall, T[None], [d], margin=0.0),
+                               min(2 * np.abs(y).max(), DEFAULT_GEOMETRY.max_opening))
+    lo, hi = closing_extent(far, T[None], [d])
+    assert np.isnan(lo[0]) and np.isnan(hi[0])
 
 
 # --------------------------------------------------------------------------- antipodal

@@ -64,3 +64,20 @@ def test_bad_hole_filling_options_are_one_line_errors() -> None:
         get_detector("ga_grasp", input_fill_min_share=1.5)
     with pytest.raises(ValueError, match="fill_holes_px"):
         get_detector("ga_grasp", fill_holes_px=-1)
+
+
+def test_deepen_and_recentre_move_grasps_only_as_documented() -> None:
+    obs = rendered_frame("general", 1)
+    plain, deep, centred = (get_detector("ga_grasp", **o) for o in
+                            ({}, {"deepen_to": 0.04}, {"recentre": True}))
+    for det in (plain, deep, centred):
+        det.reset(0)
+    a, b, c = plain.detect(obs).validate(), deep.detect(obs).validate(), centred.detect(obs).validate()
+    # deepen_to: never shallower than the network's 1-4 cm bins, most at 4 cm, none deeper.
+    assert np.all((b.depths >= 0.01 - 1e-6) & (b.depths <= 0.04 + 1e-6))
+    assert np.mean(np.isclose(b.depths, 0.04)) > np.mean(np.isclose(a.depths, 0.04))
+    # recentre: the moved centres still sit on the objects, and the widths in the stroke.
+    assert fraction_on_objects(c, obs) >= 0.8
+    assert np.all(c.widths <= 0.085)
+    with pytest.raises(ValueError, match="deepen_to"):
+        get_detector("ga_grasp", deepen_to=-0.01)
