@@ -61,7 +61,8 @@ from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.geometry.antipodal import grasp_nms
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, closing_extent, collision_free, enclosing_widths
+from simbench.geometry.grasp_fit import FitConfig, fit_grasps
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.nn.threads import torch_threads
 
@@ -117,9 +118,8 @@ class GAGraspDetector(Detector):
         width_margin, cloud, cloud_points, candidates = cfg.width_margin, cfg.cloud, cfg.cloud_points, cfg.candidates
         fill_holes_px, hole_margin, hole_density = cfg.fill_holes_px, cfg.hole_margin, cfg.hole_density
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
-        if cfg.deepen_to < 0:
-            raise ValueError(f"need deepen_to >= 0, got {cfg.deepen_to}")
-        self.deepen_to, self.recentre = cfg.deepen_to, cfg.recentre
+        self.fit = FitConfig(measure_width=width == "cloud", width_margin=width_margin, recentre=cfg.recentre,
+                             deepen_to=cfg.deepen_to, collision_check=collision_check)
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -166,38 +166,6 @@ class GAGraspDetector(Detector):
         stride = max(1, -(-int((seen > 0).sum()) // self.cloud_points))
         return depth_to_valid_points(seen, K)[::stride], ~valid[seen > 0][::stride]
 
-    def _widths_and_free(self, rows: np.ndarray, poses: np.ndarray, cloud: np.ndarray, tree: cKDTree,
-                         inferred: np.ndarray, valid: np.ndarray, K: np.ndarray, table_z: float | None
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Steps 4–5 for grasp ``rows`` and their world ``poses``: both (copies) with the widths
-        re-measured on the world ``cloud`` (and, with ``recentre``, the centres moved), and
-        which grippers are free of the cloud and the table."""
-        rows, poses = rows.copy(), poses.copy()
-        if self.width == "cloud":
-            if self.recentre:
-                # The pads close symmetrically about the centre: put it midway between the
-                # outermost points they will meet, so it encloses them instead of pinching
-                # the nearer side (a vessel's rim between a finger inside and one outside).
-                lo, hi = closing_extent(cloud, poses, rows[:, 3], DEFAULT_GEOMETRY, tree)
-                mid = np.where(np.isfinite(lo), 0.5 * (lo + hi), 0.0)
-                R_cam = rows[:, 4:13].reshape(-1, 3, 3)
-                rows[:, 13:16] += mid[:, None] * R_cam[:, :, 1]
-                poses[:, :3, 3] += mid[:, None] * poses[:, :3, 1]
-                w = np.minimum(hi - lo + self.width_margin, DEFAULT_GEOMETRY.max_opening)
-            else:
-                w = enclosing_widths(cloud, poses, rows[:, 3], self.width_margin, DEFAULT_GEOMETRY, tree)
-            if self.hole_margin and inferred.any():
-                # Grasps whose closing region holds filled-in points (glass, most often).
-                near_hole = np.isfinite(enclosing_widths(cloud[inferred], poses, rows[:, 3]))
-                if self.hole_density:
-                    near_hole &= local_hole_share(valid, K, rows[:, 13:16]) >= self.hole_density
-                w = np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
-            rows[:, 1] = np.where(np.isfinite(w), w, rows[:, 1])
-        if not self.collision_check:
-            return rows, poses, np.ones(len(rows), dtype=bool)
-        return rows, poses, collision_free(cloud, poses, rows[:, 1], rows[:, 3], table_z,
-                                           geometry=DEFAULT_GEOMETRY, tree=tree)
-
     def detect(self, obs: Observation) -> GraspSet:
         depth = np.asarray(obs.depth, dtype=np.float32)
         valid = np.isfinite(depth) & (depth > 0)
@@ -233,24 +201,27 @@ class GAGraspDetector(Detector):
         cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
         tree = cKDTree(cloud)
         table_z = estimate_table_height(cloud[:, 2]) if self.collision_check else None
-        check = (cloud, tree, inferred, valid, obs.K, table_z)
-        # Step 4b (deepen_to): each grasp takes the deepest of deepen_to, deepen_to − 1 cm, ...
-        # (down to its own depth) at which its gripper is free; the rest keep their own depth.
-        todo = np.ones(len(rows), dtype=bool)
-        for level in np.arange(self.deepen_to, 0.0, -0.01) if self.deepen_to else ():
-            i = np.flatnonzero(todo & (rows[:, 3] < level - 1e-6))
-            if i.size:
-                deeper = rows[i].copy()
-                deeper[:, 3] = level
-                deeper, moved, free = self._widths_and_free(deeper, poses[i], *check)
-                rows[i[free]], poses[i[free]] = deeper[free], moved[free]
-                todo[i[free]] = False
-        i = np.flatnonzero(todo)
-        rows[i], poses[i], free = self._widths_and_free(rows[i], poses[i], *check)
-        keep = np.sort(np.concatenate([np.flatnonzero(~todo), i[free]]))
+        holes = cloud[inferred] if self.hole_margin and inferred.any() else None
+
+        def widen(P: np.ndarray, d: np.ndarray, w: np.ndarray) -> np.ndarray:
+            """Step 4's hole margin: grasps whose closing region holds filled-in points (glass,
+            most often) where enough of the depth around their centre is missing."""
+            if holes is None:
+                return w
+            near_hole = np.isfinite(enclosing_widths(holes, P, d))
+            if self.hole_density:
+                centres = (P[:, :3, 3] - T[:3, 3]) @ T[:3, :3]
+                near_hole &= local_hole_share(valid, obs.K, centres) >= self.hole_density
+            return np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
+
+        fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen)
+        keep = np.flatnonzero(fit.free)
         if keep.size == 0:
             return GraspSet.empty()
-        sel = keep[grasp_nms(R_w[keep], poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
+        sel = keep[grasp_nms(R_w[keep], fit.poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
+        rows[:, 1], rows[:, 3] = fit.widths, fit.depths
+        moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))
+        rows[moved, 13:16] = (fit.poses[moved, :3, 3] - T[:3, 3]) @ T[:3, :3]
         out_rows = rows[sel]
         # Re-orthonormalise (float32 network output) so GraspSet.validate always passes.
         u, _, vt = np.linalg.svd(out_rows[:, 4:13].reshape(-1, 3, 3))

@@ -3,8 +3,13 @@
 ``detect(obs)``: the centre crop of the noisy depth (and colour for RGB-D) as in training
 (:mod:`simbench.detectors.planar.crops`), one forward pass, then :func:`~simbench.detectors.planar.decode.decode_maps`:
 peaks of the smoothed Q map (NMS window ``2·min_distance+1`` crop pixels, Q > ``threshold``,
-at most ``max_grasps``) → 6-DoF grasps along the optical axis, camera frame. The returned set
-is validated (:meth:`GraspSet.validate`). Never reads ``obs.privileged``; never imports MuJoCo.
+at most ``max_grasps``) → 6-DoF grasps along the optical axis, camera frame, fingertips 2 cm
+beyond the peak's surface point. With ``fit`` (default) simbench's post-processing follows
+(:mod:`simbench.geometry.grasp_fit`, not the papers'): each grasp is centred between the
+outermost points its pads will meet, its width re-measured on the observed cloud
+(+ ``width_margin``), its depth the deepest free one up to ``deepen_to``, and grasps whose
+gripper would hit the cloud or the table are dropped. The returned set is validated
+(:meth:`GraspSet.validate`). Never reads ``obs.privileged``; never imports MuJoCo.
 
 The forward pass runs on ``threads`` torch threads (default 1: the benchmark runs episodes in
 parallel workers, and on a loaded 2-core machine one thread was 10× faster than torch's
@@ -26,6 +31,7 @@ from simbench.api.weights import policy_path
 from simbench.detectors.planar.crops import centre_crop, depth_input, rgb_input
 from simbench.detectors.planar.decode import decode_maps
 from simbench.detectors.planar.nets import NetConfig, build_net
+from simbench.geometry.grasp_fit import FitConfig, fit_graspset
 from simbench.nn.threads import torch_threads
 
 __all__ = ["PlanarConfig", "PlanarDetector", "load_net"]
@@ -50,6 +56,9 @@ class PlanarConfig:
     min_distance: int = option(5, "fewest crop pixels between two peaks")
     max_grasps: int = option(50, "most grasps returned, best first")
     threads: int | None = option(1, "torch threads inside detect (None or 0: unchanged)")
+    fit: bool = option(True, "fit centres, widths and depths to the observed cloud, drop colliding grasps")
+    deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
+    width_margin: float = option(0.02, "with fit: added to a measured width (m)")
 
 
 class PlanarDetector(Detector):
@@ -70,6 +79,7 @@ class PlanarDetector(Detector):
             raise ValueError(f"{path} holds a {self.cfg.arch} model, not {self.arch}")
         self.threshold, self.min_distance, self.max_grasps = threshold, min_distance, max_grasps
         self.threads = threads
+        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to) if cfg.fit else None
 
     def maps(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """Raw network output (4, S, S) and the crop's inpainted metric depth (S, S)."""
@@ -87,5 +97,7 @@ class PlanarDetector(Detector):
         crop = centre_crop(obs.height, obs.width, self.cfg.size)
         gs = decode_maps(out, crop, metric, obs.K, self.threshold, self.min_distance,
                          self.max_grasps)
+        if self.fit is not None:
+            gs = fit_graspset(gs, obs.depth, obs.K, obs.world_T_cam, self.fit)
         gs.validate()
         return gs

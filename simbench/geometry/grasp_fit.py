@@ -1,0 +1,154 @@
+"""Fitting detector grasps to the observed cloud: simbench's post-processing for parallel jaws.
+
+A network proposes a grasp frame (centre ``t``, axes ``R``) and a depth; the 2F-85 then
+closes its pads *symmetrically* about the centre, over the pad span
+``x ∈ [depth − pad_length, depth]`` of the approach axis. Given the observed world cloud,
+:func:`fit_grasps` turns each proposal into the grasp that gripper can execute:
+
+1. **width** — the closing-axis span ``[y_lo, y_hi]`` of the cloud points in the closing
+   region at full opening (:func:`~simbench.geometry.gripper.closing_extent`); with
+   ``recentre`` the centre moves to ``t + ½(y_lo + y_hi)·y`` and the width is
+   ``y_hi − y_lo + margin``, otherwise it is ``2·max(|y_lo|, |y_hi|) + margin``
+   (:func:`~simbench.geometry.gripper.enclosing_widths`); clipped to the stroke, unchanged
+   where no point lies between the pads. Off centre, the first pad to touch pushes the
+   object or pinches its nearer side: a vessel's wall between a finger inside and one outside;
+2. **depth** — with ``deepen_to``, each grasp tries ``deepen_to``, ``deepen_to − step``, …
+   down to its own depth and takes the deepest at which its gripper is free (step 3): a pad
+   reaching 1 cm past the first surface pinches only an object's top edge;
+3. **collision** — the pre-shaped gripper, swept over the last 10 cm of the approach, must
+   be free of the cloud and the table (:func:`~simbench.geometry.gripper.collision_free`).
+
+``widen`` lets a detector add its own width rule after step 1 (GA-Grasp's margin near
+depth holes). Pure numpy/scipy; world frame throughout.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from simbench.api.grasps import GraspSet
+from simbench.geometry.gripper import (
+    DEFAULT_GEOMETRY,
+    GripperGeometry,
+    closing_extent,
+    collision_free,
+)
+from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
+
+__all__ = ["FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset"]
+
+FloatArray = NDArray[np.float64]
+Widen = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Steps of :func:`fit_grasps`; the defaults re-measure widths and check collisions only."""
+
+    measure_width: bool = True   # step 1; False keeps the detector's widths
+    width_margin: float = 0.02   # m added to a measured width (noisy depth, the unseen far side)
+    recentre: bool = False       # step 1 moves the centre between the outermost points
+    deepen_to: float = 0.0       # step 2's deepest depth (m); 0 turns it off
+    deepen_step: float = 0.01    # step 2's decrement (m): GraspNet's depth bins
+    collision_check: bool = True  # step 3
+    geometry: GripperGeometry = DEFAULT_GEOMETRY
+
+    def __post_init__(self) -> None:
+        if self.width_margin < 0 or self.deepen_to < 0 or self.deepen_step <= 0:
+            raise ValueError("need width_margin >= 0, deepen_to >= 0 and deepen_step > 0, got "
+                             f"{self.width_margin}, {self.deepen_to}, {self.deepen_step}")
+
+
+@dataclass(frozen=True)
+class FittedGrasps:
+    """The fitted grasps, index-aligned with the input: world poses, depths, widths, and
+    ``free`` (False where no depth gave a free gripper: drop those)."""
+
+    poses: FloatArray   # (N, 4, 4)
+    depths: FloatArray  # (N,)
+    widths: FloatArray  # (N,)
+    free: NDArray[np.bool_]
+
+
+def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
+             tree: cKDTree, table_z: float | None, cfg: FitConfig,
+             widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Steps 1 and 3 at fixed depths: (moved poses, widths, free)."""
+    poses, widths = poses.copy(), widths.copy()
+    g = cfg.geometry
+    if cfg.measure_width:
+        lo, hi = closing_extent(cloud, poses, depths, g, tree)
+        if cfg.recentre:
+            poses[:, :3, 3] += np.where(np.isfinite(lo), 0.5 * (lo + hi), 0.0)[:, None] * poses[:, :3, 1]
+            w = np.minimum(hi - lo + cfg.width_margin, g.max_opening)
+        else:
+            w = np.minimum(2.0 * np.maximum(-lo, hi) + cfg.width_margin, g.max_opening)
+        if widen is not None:
+            w = widen(poses, depths, w)
+        widths = np.where(np.isfinite(w), w, widths)
+    if not cfg.collision_check:
+        return poses, widths, np.ones(len(poses), dtype=bool)
+    return poses, widths, collision_free(cloud, poses, widths, depths, table_z, geometry=g, tree=tree)
+
+
+def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
+               table_z: float | None, cfg: FitConfig = FitConfig(), tree: cKDTree | None = None,
+               widen: Widen | None = None) -> FittedGrasps:
+    """Fit world grasps ``poses`` (N, 4, 4) with ``depths``/``widths`` (N,) to the world
+    ``cloud`` (M, 3) above ``table_z`` (None: no table test); steps in the module doc.
+
+    ``widen(poses, depths, widths) -> widths`` runs after each width measurement (NaN where
+    no point lies between the pads). ``tree`` may pass a prebuilt ``cKDTree(cloud)``.
+    """
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4).copy()
+    depths = np.asarray(depths, dtype=np.float64).reshape(-1).copy()
+    widths = np.asarray(widths, dtype=np.float64).reshape(-1).copy()
+    n = len(poses)
+    free = np.zeros(n, dtype=bool)
+    if n == 0:
+        return FittedGrasps(poses, depths, widths, free)
+    tree = tree if tree is not None else cKDTree(np.asarray(cloud, dtype=np.float64).reshape(-1, 3))
+    levels = np.arange(cfg.deepen_to, 0.0, -cfg.deepen_step) if cfg.deepen_to else np.zeros(0)
+    todo = np.ones(n, dtype=bool)
+    for level in levels:
+        i = np.flatnonzero(todo & (depths < level - 1e-6))
+        if i.size == 0:
+            continue
+        deeper = np.full(i.size, level)
+        p, w, ok = _measure(poses[i], deeper, widths[i], cloud, tree, table_z, cfg, widen)
+        j = i[ok]
+        poses[j], depths[j], widths[j], free[j] = p[ok], level, w[ok], True
+        todo[j] = False
+    i = np.flatnonzero(todo)
+    poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], cloud, tree, table_z, cfg, widen)
+    return FittedGrasps(poses, depths, widths, free)
+
+
+def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.floating],
+                 world_T_cam: NDArray[np.floating], cfg: FitConfig = FitConfig(),
+                 max_points: int = 40_000) -> GraspSet:
+    """:func:`fit_grasps` for a camera-frame ``GraspSet`` on the observed ``depth`` image.
+
+    The cloud is the valid depth pixels back-projected (every k-th, at most ``max_points``)
+    into the world with ``world_T_cam``; the table height is estimated from it. Returns the
+    free grasps in their input order, camera frame, with the fitted centres, widths and depths.
+    """
+    if len(grasps) == 0:
+        return grasps
+    T = np.asarray(world_T_cam, dtype=np.float64)
+    pts = depth_to_valid_points(np.asarray(depth, dtype=np.float64), K)
+    if len(pts) == 0:
+        return GraspSet.empty()
+    pts = pts[:: max(1, -(-len(pts) // max_points))]
+    cloud = pts @ T[:3, :3].T + T[:3, 3]
+    table_z = estimate_table_height(cloud[:, 2]) if cfg.collision_check else None
+    fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg)
+    keep = np.flatnonzero(fit.free)
+    t_cam = (fit.poses[keep, :3, 3] - T[:3, 3]) @ T[:3, :3]
+    return GraspSet.from_components(grasps.scores[keep], fit.widths[keep], grasps.rotations[keep], t_cam,
+                                    depths=fit.depths[keep], heights=grasps.heights[keep],
+                                    object_ids=grasps.object_ids[keep])
