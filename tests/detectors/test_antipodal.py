@@ -16,8 +16,8 @@ from simbench.api.grasps import grasp_to_tcp
 from simbench.detectors.antipodal import AntipodalDetector
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
-    collision_free,
     closing_extent,
+    collision_free,
     enclosing_widths,
     gripper_boxes,
     points_between_fingers,
