@@ -69,7 +69,8 @@ def test_bad_hole_filling_options_are_one_line_errors() -> None:
 def test_deepen_and_recentre_move_grasps_only_as_documented() -> None:
     obs = rendered_frame("general", 1)
     plain, deep, centred = (get_detector("ga_grasp", **o) for o in
-                            ({}, {"deepen_to": 0.04}, {"recentre": True}))
+                            ({"recentre": False, "deepen_to": 0.0}, {"recentre": False, "deepen_to": 0.04},
+                             {"recentre": True, "deepen_to": 0.0}))
     for det in (plain, deep, centred):
         det.reset(0)
     a, b, c = plain.detect(obs).validate(), deep.detect(obs).validate(), centred.detect(obs).validate()

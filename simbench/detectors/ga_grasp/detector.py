@@ -19,22 +19,29 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    nearest rim (:func:`simbench.geometry.depth_holes.fill_holes`: missing depth — a third of
    a glass object's pixels — is treated as possible matter, not free space), thinned to
    ≤ ``cloud_points`` (40 000; ``cloud="voxels"`` uses the network's ~10 k voxels instead);
-4. with ``width="cloud"`` (default) each grasp's width is re-measured on that cloud: the
-   opening that encloses the points between the pads plus ``width_margin`` (2 cm), plus
-   ``hole_margin`` (2 cm) more where filled-in points lie between the pads and at least
-   ``hole_density`` (15 %) of the 31 × 31 pixels around the grasp centre lack depth
+4. steps 4–5 are simbench's grasp fit (:mod:`simbench.geometry.grasp_fit`), post-processing
+   steps, not the paper's. With ``width="cloud"`` (default) each grasp's width is
+   re-measured on that cloud: with ``recentre`` (default) its centre moves midway between
+   the outermost points its pads will meet and the width is their span, otherwise the
+   symmetric opening that encloses them; plus ``width_margin`` (2 cm), plus ``hole_margin``
+   (2 cm) more where filled-in points lie between the pads and at least ``hole_density``
+   (15 %) of the 31 × 31 pixels around the grasp centre lack depth
    (:func:`simbench.geometry.depth_holes.local_hole_share`: failed depth on a surface, as on
    glass, not an opaque edge's thin stereo shadow; the unseen object may be wider than its
-   filled front) (:func:`simbench.geometry.gripper.enclosing_widths`)
-   — simbench post-processing steps, not the paper's: the shipped width head has not learned
-   more than the mean width (model card); ``width="net"`` keeps the network's widths;
+   filled front). The shipped width head has not learned more than the mean width (model
+   card); ``width="net"`` keeps the network's widths. With ``deepen_to`` (4 cm, the deepest
+   of the network's depth bins) each grasp takes the deepest depth from there down to its
+   own, in 1 cm steps, at which step 5 passes: the closed loop showed the network's 1–2 cm
+   grasps pinching objects' top edges (docs/detectors/ga_grasp.md, *Closed loop*);
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.geometry.gripper.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
 6. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
-The step-3/4 settings were chosen on training scenes 101–110 (2 views each, `simbench eval-ap
---split train --max-scenes 10 --max-views 2`), never on the test split: docs/detectors/ga_grasp.md.
+The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
+`simbench eval-ap --split train --max-scenes 10 --max-views 2`), never on the test split;
+``recentre`` and ``deepen_to`` in the closed loop, on table4 7 × 2 (the test scenes' seeds are
+the benchmark's own: docs/detectors/ga_grasp.md).
 
 Weights: ``simbench/policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
 or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
@@ -101,8 +108,8 @@ class GAGraspDetectorConfig:
     hole_density: float = option(0.15, "share of missing depth around a grasp that adds hole_margin")
     input_fill_px: int = option(15, "network-input hole filling depth in pixels (0: off)")
     input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
-    deepen_to: float = option(0.0, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
-    recentre: bool = option(False, "move each grasp midway between the points its pads will meet (step 4)")
+    recentre: bool = option(True, "move each grasp midway between the points its pads will meet (step 4)")
+    deepen_to: float = option(0.04, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
 
 
 @register("ga_grasp")
