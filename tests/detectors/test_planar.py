@@ -16,8 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import trimesh
 
 from simbench.api.grasps import GraspSet
+from simbench.dataset.labels import label_object, label_rows
 from simbench.dataset.storage import atomic_json, write_view
 from simbench.detectors.planar.crops import centre_crop, depth_input, inpaint_depth
 from simbench.detectors.planar.data import PlanarViewDataset
@@ -236,3 +238,42 @@ def test_shipped_weights_on_rendered_frames(name: str) -> None:
         assert dt < 5.0                                       # ≈ 0.1–0.4 s idle; 2 s on a loaded machine
         R = gs.rotations
         assert np.allclose(R[:, :, 0], [0, 0, 1])              # top-down along the optical axis
+
+
+def test_box_labels_and_their_decode_close_across_the_narrow_side() -> None:
+    # A 10 × 4 × 5 cm box on the table, turned 30° about z, seen from 0.5 m straight above:
+    # the dataset's labels (docs/dataset.md), their planar rectangles and the grasps decoded
+    # from perfect target maps must all close along the box's 4 cm axis, about 4 cm wide.
+    yaw = np.radians(30.0)
+    box = trimesh.creation.box(extents=(0.10, 0.04, 0.05))
+    labels = label_object(np.asarray(box.vertices), np.asarray(box.faces))
+    world_T_obj = np.eye(4)
+    world_T_obj[:3, :3] = [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
+    world_T_obj[2, 3] = 0.025
+    world_T_cam = np.eye(4)
+    world_T_cam[:3, :3] = np.diag([1.0, -1.0, -1.0])   # OpenCV camera looking down
+    world_T_cam[2, 3] = 0.525                           # 0.5 m above the box's top
+    rows = label_rows(labels, np.linalg.inv(world_T_cam) @ world_T_obj)
+    grasps = GraspSet.from_array(rows)
+    narrow_cam = world_T_cam[:3, :3].T @ world_T_obj[:3, :3] @ [0.0, 1.0, 0.0]
+    planar = planar_from_grasps(grasps, K)
+    assert len(planar) >= 10                             # top-down labels exist
+    expected = np.arctan2(narrow_cam[1], narrow_cam[0])
+    off = np.degrees(np.abs(np.angle(np.exp(2j * (planar.theta - expected)))) / 2)  # mod π
+    # Every label is force-closure at μ ≤ 1.2 (closing axis within atan 1.2 = 50° of the
+    # faces' normal); the best-scored ones (score = 1.1 − μ) close across within one of the
+    # labels' 15° in-plane angle bins (tilted approaches project a little off).
+    assert off.max() < 50.0
+    best = planar.score >= planar.score.max() - 1e-9
+    assert off[best].max() < 15.0
+    width_m = planar.width_px * planar.z / FX
+    assert 0.04 <= np.median(width_m) <= 0.085
+    # Decode perfect maps of the best labels.
+    crop = centre_crop(H, W, 300)
+    m = render_maps(planar.in_crop(crop), 300, jaw_px=22 * FX / 500 * crop.scale)
+    depth = np.full((300, 300), 0.5, np.float32)
+    out = decode_maps(m.stack(), crop, depth, K, threshold=0.5)
+    assert len(out) >= 1
+    closing = out.rotations[:, :, 1]
+    assert np.all(np.abs(closing @ narrow_cam) > np.cos(np.radians(15)))
+    assert np.all((out.widths >= 0.04) & (out.widths <= 0.085))
