@@ -70,16 +70,17 @@ def fill_dense_holes(depth: NDArray[np.floating], max_px: int, min_share: float,
 
 
 def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_cam: NDArray[np.floating],
-                     window_px: int = 31) -> NDArray[np.float64]:
+                     window_px: int = 31, share: NDArray[np.floating] | None = None) -> NDArray[np.float64]:
     """``(N,)`` share of missing pixels in the ``window_px`` square around each point's image.
 
     Glass loses about a third of its pixels in blobs, an opaque edge only a thin stereo
     shadow, so the share tells failed depth on a surface from an edge's shadow. The default
     31 px is 2.7 cm at the observation pose's ~0.55 m (fx ≈ 616 px at 640 × 480): about the
     size of a grasped glass's cross-section. Points behind the camera or outside the image
-    get 0.
+    get 0. ``share``: ``hole_share_map(valid, window_px)`` when the caller has it already.
     """
-    share = hole_share_map(valid, window_px)
+    if share is None:
+        share = hole_share_map(valid, window_px)
     p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
     Kd = np.asarray(K, dtype=np.float64)
     # Pinhole u = fx·x/z + cx, as sensing.camera.Intrinsics.project; not imported from there:

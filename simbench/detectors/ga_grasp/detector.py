@@ -67,7 +67,7 @@ from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.geometry.antipodal import grasp_nms
-from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, local_hole_share
+from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
 from simbench.geometry.grasp_fit import FitConfig, fit_grasps
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
@@ -137,9 +137,7 @@ class GAGraspDetector(Detector):
         self.per_seed = per_seed
         self.top_k = top_k
         self.min_score = min_score
-        self.collision_check = collision_check
         self.threads = threads
-        self.width, self.width_margin = width, width_margin
         self.cloud, self.cloud_points = cloud, cloud_points
         self.candidates = candidates
         if fill_holes_px < 0 or hole_margin < 0 or not 0 <= hole_density <= 1:
@@ -207,18 +205,21 @@ class GAGraspDetector(Detector):
         poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
         cloud = cloud_cam @ T[:3, :3].T + T[:3, 3]
         tree = cKDTree(cloud)
-        table_z = estimate_table_height(cloud[:, 2]) if self.collision_check else None
+        table_z = estimate_table_height(cloud[:, 2]) if self.fit.collision_check else None
         holes = cloud[inferred] if self.hole_margin and inferred.any() else None
+        # Built once per frame: the fit calls widen once per depth level it tries.
+        hole_tree = cKDTree(holes) if holes is not None else None
+        share = hole_share_map(valid) if holes is not None and self.hole_density else None
 
         def widen(P: np.ndarray, d: np.ndarray, w: np.ndarray) -> np.ndarray:
             """Step 4's hole margin: grasps whose closing region holds filled-in points (glass,
             most often) where enough of the depth around their centre is missing."""
             if holes is None:
                 return w
-            near_hole = np.isfinite(enclosing_widths(holes, P, d))
+            near_hole = np.isfinite(enclosing_widths(holes, P, d, tree=hole_tree))
             if self.hole_density:
                 centres = (P[:, :3, 3] - T[:3, 3]) @ T[:3, :3]
-                near_hole &= local_hole_share(valid, obs.K, centres) >= self.hole_density
+                near_hole &= local_hole_share(valid, obs.K, centres, share=share) >= self.hole_density
             return np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
 
         fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen)
