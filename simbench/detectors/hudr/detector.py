@@ -42,7 +42,7 @@ from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, collision_free
 from simbench.geometry.pointcloud import voxel_downsample
 
-__all__ = ["HUDRConfig", "HUDRDetector"]
+__all__ = ["HUDRConfig", "HUDRDetector", "StageCounts"]
 
 FloatArray = NDArray[np.float64]
 
@@ -59,6 +59,28 @@ class HUDRConfig:
     seed: int = option(0, "RANSAC seed until the first reset")
     segmenter: SegmenterConfig = option(SegmenterConfig(), "the classical instance segmenter")
     geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
+
+
+@dataclass(frozen=True)
+class StageCounts:
+    """How far each instance of the last frame got through the pipeline, ``(M,)`` per field.
+
+    ``points`` above-table points (step 2), ``clusters`` clusters planned on (after DBSCAN and
+    the consistency check), ``planes`` of those with a top plane (step 3), ``candidates``
+    2F-85 candidates, ``free`` of those collision-free, ``kept`` grasps in the output (step 4).
+    An instance that gives no grasp stops at the first zero.
+    """
+
+    points: NDArray[np.int64]
+    clusters: NDArray[np.int64]
+    planes: NDArray[np.int64]
+    candidates: NDArray[np.int64]
+    free: NDArray[np.int64]
+    kept: NDArray[np.int64]
+
+    @staticmethod
+    def zeros(m: int) -> StageCounts:
+        return StageCounts(*(np.zeros(m, dtype=np.int64) for _ in range(6)))
 
 
 @register("hudr")
@@ -79,6 +101,7 @@ class HUDRDetector(Detector):
         self.segmenter = segmenter
         self.geometry = geometry
         self.last_segmentation: Segmentation | None = None
+        self.last_stages: StageCounts | None = None  # diagnostics of the last detect()
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -88,10 +111,11 @@ class HUDRDetector(Detector):
     def detect(self, obs: Observation) -> GraspSet:
         seg = segment(obs.rgb, obs.depth, np.asarray(obs.K, dtype=np.float64), self._rng,
                       self.segmenter)
-        self.last_segmentation = None
+        self.last_segmentation, self.last_stages = None, None
         if seg is None:
             return GraspSet.empty()
         self.last_segmentation = seg
+        self.last_stages = st = StageCounts.zeros(seg.n_instances)
         up, d = seg.table_normal, seg.table_offset
         # Points above the table, without the depth-jump pixels (flying pixels,
         # docs/conventions.md).
@@ -99,18 +123,36 @@ class HUDRDetector(Detector):
         K = np.asarray(obs.K, dtype=np.float64)
         columns, _ = glass_columns(seg, K, above)
         parts: list[Candidates] = []
+        owner: list[int] = []  # instance of each part
         for i in range(seg.n_instances):
-            for cluster in self._clusters(seg.points[(seg.labels == i) & above]):
+            mine = (seg.labels == i) & above
+            st.points[i] = int(mine.sum())
+            clusters = self._clusters(seg.points[mine])
+            st.clusters[i] = len(clusters)
+            for cluster in clusters:
                 plane = top_plane(cluster, up, self._rng)
                 if plane is None:
                     continue
+                st.planes[i] += 1
                 pg = corner_grasp(plane_rectangle(cluster, plane), away=-up)
                 support = plane.inliers.size / len(cluster)
                 parts.append(plane_candidates(pg, cluster, support, up, d, self.geometry))
+                owner.append(i)
         C = Candidates.concat(parts)
+        instance = np.repeat(np.asarray(owner, dtype=np.int64), [len(p.score) for p in parts])
+        np.add.at(st.candidates, instance, 1)
         if len(C.score) == 0:
             return GraspSet.empty()
-        return self._filter(obs, np.vstack([seg.points[above], columns]), seg, C)
+        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+        R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
+        t_w = C.t @ T[:3, :3].T + T[:3, 3]
+        free, sel = self._filter(T, R_w, t_w, np.vstack([seg.points[above], columns]), seg, C)
+        np.add.at(st.free, instance[free], 1)
+        np.add.at(st.kept, instance[sel], 1)
+        if sel.size == 0:
+            return GraspSet.empty()
+        return to_camera_graspset(T, R_w[sel], t_w[sel], C.score[sel], C.width[sel], C.depth[sel], -1,
+                                  self.geometry.pad_width)
 
     def _clusters(self, pts: FloatArray) -> list[FloatArray]:
         """DBSCAN + consistency check on one instance's points (camera frame)."""
@@ -121,31 +163,28 @@ class HUDRDetector(Detector):
         _, clusters = consistent_cluster(labels, self.min_cluster)
         return [pts[c] for c in clusters]
 
-    def _filter(self, obs: Observation, scene: FloatArray, seg: Segmentation,
-                C: Candidates) -> GraspSet:
-        """Collision check against ``scene`` (camera frame) and the table in the world
-        frame, grasp NMS, camera-frame GraspSet."""
-        T = np.asarray(obs.world_T_cam, dtype=np.float64)
+    def _filter(self, T: FloatArray, R_w: FloatArray, t_w: FloatArray, scene: FloatArray,
+                seg: Segmentation, C: Candidates) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Collision check of the world-frame candidates ``R_w``, ``t_w`` against ``scene``
+        (camera frame) and the table, then grasp NMS: (the free candidates, the kept ones
+        best first)."""
+        none = np.zeros(0, dtype=np.intp)
         if len(scene) == 0:
-            return GraspSet.empty()
+            return none, none
         scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]
         # Flying pixels at depth edges have few neighbours (the rule simbench antipodal uses).
         dense = cKDTree(scene).query_ball_point(scene, 0.01, return_length=True) >= 5
         scene = scene[dense]
         if len(scene) == 0:
-            return GraspSet.empty()
+            return none, none
         # The table is horizontal in the world (docs/conventions.md): its height is the world z
         # of the foot of the perpendicular from the camera, −d·n in the camera frame.
         table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
-        R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
-        t_w = C.t @ T[:3, :3].T + T[:3, 3]
         poses = np.tile(np.eye(4), (len(C.score), 1, 1))
         poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
         free = collision_free(scene, poses, C.width, C.depth, float(table_world[2]),
                               geometry=self.geometry)
         k = np.flatnonzero(free)
         if k.size == 0:
-            return GraspSet.empty()
-        sel = k[grasp_nms(R_w[k], t_w[k], C.score[k], 0.03, 30.0, self.top_k)]
-        return to_camera_graspset(T, R_w[sel], t_w[sel], C.score[sel], C.width[sel],
-                                  C.depth[sel], -1, self.geometry.pad_width)
+            return k, k
+        return k, k[grasp_nms(R_w[k], t_w[k], C.score[k], 0.03, 30.0, self.top_k)]
