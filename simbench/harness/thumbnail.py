@@ -26,7 +26,8 @@ from numpy.typing import NDArray
 from simbench.api.records import OUTCOME_COLOURS
 from simbench.geometry.gripper import DEFAULT_GEOMETRY
 
-__all__ = ["SIZE", "JPEG_QUALITY", "THUMBNAILS_DIR", "attempt_thumbnail", "gripper_polyline", "thumbnail_path"]
+__all__ = ["SIZE", "JPEG_QUALITY", "THUMBNAILS_DIR", "attempt_thumbnail", "draw_gripper", "gripper_polyline",
+           "thumbnail_path"]
 
 SIZE = (160, 120)  # (w, h) of each panel
 JPEG_QUALITY = 80
@@ -54,6 +55,30 @@ def gripper_polyline(tcp: NDArray[np.float64], width: float) -> NDArray[np.float
         [[0, h, _TIP], [0, h, _TIP]], [[0, -h, _TIP], [0, -h, _TIP]],     # fingertip dots
     ])
     return local @ tcp[:3, :3].T + tcp[:3, 3]
+
+
+def draw_gripper(image: NDArray[np.uint8], tcp: NDArray[np.float64], width: float, K: NDArray[np.float64],
+                 world_T_cam: NDArray[np.float64], colour: tuple[int, int, int], scale: float = 1.0,
+                 thickness: int = 2) -> bool:
+    """Draw the 2F-85 at TCP pose ``tcp`` (4×4 world) and ``width`` on ``image`` (BGR, in place).
+
+    The polyline of :func:`gripper_polyline` is projected with ``K`` and ``world_T_cam`` and
+    scaled by ``scale`` (image size / the size ``K`` is for); white dots mark the fingertips.
+    False (nothing drawn) when a point lies behind the camera.
+    """
+    segs = gripper_polyline(tcp, width).reshape(-1, 3)
+    R, t = world_T_cam[:3, :3], world_T_cam[:3, 3]
+    cam = (segs - t) @ R  # world -> camera (OpenCV axes)
+    if not np.all(cam[:, 2] > 1e-3):
+        return False
+    px = (cam[:, :2] / cam[:, 2:]) * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    px = (px * scale).reshape(-1, 2, 2)
+    for a, b in px[:4]:
+        cv2.line(image, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)), colour, thickness,
+                 cv2.LINE_AA)
+    for a, _ in px[4:]:
+        cv2.circle(image, tuple(np.round(a).astype(int)), thickness + 1, (255, 255, 255), -1, cv2.LINE_AA)
+    return True
 
 
 def _hex_bgr(colour: str) -> tuple[int, int, int]:
@@ -88,18 +113,8 @@ def attempt_thumbnail(rgb: NDArray[np.uint8], depth: NDArray[np.floating], K: ND
     panels = [cv2.cvtColor(small_rgb, cv2.COLOR_RGB2BGR), _colourise(small_depth)]
     colour = _hex_bgr(OUTCOME_COLOURS.get(outcome, "#333333"))
     if tcp is not None:
-        segs = gripper_polyline(np.asarray(tcp, float), width).reshape(-1, 3)
-        R, t = world_T_cam[:3, :3], world_T_cam[:3, 3]
-        cam = (segs - t) @ R  # world -> camera (OpenCV axes)
-        if np.all(cam[:, 2] > 1e-3):
-            px = (cam[:, :2] / cam[:, 2:]) * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
-            px = (px * [SIZE[0] / w, SIZE[1] / h]).reshape(-1, 2, 2)
-            for panel in panels:
-                for a, b in px[:4]:
-                    cv2.line(panel, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)), colour, 2,
-                             cv2.LINE_AA)
-                for a, _ in px[4:]:
-                    cv2.circle(panel, tuple(np.round(a).astype(int)), 3, (255, 255, 255), -1, cv2.LINE_AA)
+        for panel in panels:
+            draw_gripper(panel, np.asarray(tcp, float), width, K, world_T_cam, colour, SIZE[0] / w)
     for panel in panels:
         cv2.rectangle(panel, (0, 0), (SIZE[0] - 1, SIZE[1] - 1), colour, 3)
     ok, buf = cv2.imencode(".jpg", np.hstack(panels), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
