@@ -9,8 +9,10 @@ long sides of the top rectangle. For the 2F-85 here each plane gives up to four 
 - each also turned by π about the approach (fingers swapped, the wrist camera moved to
   the other side of the hand);
 - pad centres 20 and 30 mm below the plane centre along the approach (antipodal's depths),
-  raised so the fingertips stay ≥ 6 mm above the table, as long as ≥ 12 mm of the 35 mm
-  pads still reach below the top (so objects ≥ 18 mm tall get grasps).
+  raised so the lowest corner of the fingers stays ≥ 6 mm above the table (on a tilted
+  approach that corner is the outer edge of the lower finger, not the fingertip centre), as
+  long as ≥ 12 mm of the 35 mm pads still reach below the top (so objects ≥ 18 mm tall get
+  grasps).
 
 Width: the paper's ``W`` is the rectangle's short side, which is the object's width only
 for its box-topped parts; for curved objects (a lying cylinder's top plane is a thin strip)
@@ -67,6 +69,24 @@ class Candidates:
                             for f in ("R", "t", "width", "depth", "score")))
 
 
+def _pad_depths(h_c: float, cos_tilt: float, y_up: float, z_up: float, width: float,
+                geometry: GripperGeometry) -> FloatArray:
+    """Pad-centre depths below the top (of ``PAD_DEPTHS``) that keep the fingers off the table.
+
+    The lowest corner of a finger box (``simbench.geometry.gripper``: |y| up to o/2 + finger
+    thickness, |z| ≤ finger width / 2 at the fingertip plane) lies
+    ``(o/2 + finger_thickness)·|y·up| + (finger_width/2)·|z·up|`` below the fingertip centre,
+    so a grasp tilted a few degrees from the table normal needs a shallower depth than an
+    upright one for the same ``TIP_CLEARANCE`` (the collision check tests those corners).
+    """
+    g = geometry
+    drop = (g.opening(width) / 2 + g.finger_thickness) * y_up + g.finger_width / 2 * z_up
+    d_lim = (h_c - TIP_CLEARANCE - drop) / cos_tilt - g.pad_length / 2
+    depths = np.array(sorted({min(d, d_lim) for d in PAD_DEPTHS}))
+    # The pads reach pad_length/2 + depth below the top surface along the approach.
+    return depths[depths + g.pad_length / 2 >= MIN_PAD_OVERLAP]
+
+
 def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: FloatArray,
                      table_offset: float,
                      geometry: GripperGeometry = DEFAULT_GEOMETRY) -> Candidates:
@@ -99,12 +119,6 @@ def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: Fl
         if cos_tilt <= 0.1:
             continue
         h_c = float(up @ centre + table_offset)
-        d_lim = (h_c - TIP_CLEARANCE) / cos_tilt - geometry.pad_length / 2
-        depths = np.array(sorted({min(d, d_lim) for d in PAD_DEPTHS}))
-        # The pads reach pad_length/2 + depth below the top surface along the approach.
-        depths = depths[depths + geometry.pad_length / 2 >= MIN_PAD_OVERLAP]
-        if depths.size == 0:
-            continue
         R = np.stack([x, y, np.cross(x, y)], axis=1)
         # The same two-finger grasp turned by π about the approach puts the wrist camera
         # (off-axis on the hand, simbench.geometry.gripper) on the other side.
@@ -113,6 +127,9 @@ def plane_candidates(pg: PlaneGrasp, cluster: FloatArray, support: float, up: Fl
             width = min(span + margin_w, geometry.max_opening)
             if margin_w > WIDTH_MARGIN and width < span + margin_w:
                 continue                       # clipped: the same opening as a smaller margin
+            depths = _pad_depths(h_c, cos_tilt, abs(float(y @ up)), abs(float(R[:, 2] @ up)), width, geometry)
+            if depths.size == 0:
+                continue
             fit = 1 - 0.15 * np.clip((width - 0.06) / 0.02, 0, 1)
             score = support * cos_tilt * fit * factor * penalty
             n = 2 * depths.size
