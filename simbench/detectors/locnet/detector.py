@@ -7,7 +7,12 @@ Sees ``obs.rgb``, ``obs.depth`` (noisy), ``obs.K`` and ``obs.world_T_cam`` only:
    heatmap ``P = σ(loc logits)`` and, at the heatmap peaks, the V·A = 400 view-angle
    probabilities ``Q = softmax(view-angle logits)``;
 3. :func:`simbench.detectors.locnet.search.feasible_grasp_search` turns them into collision-free,
-   non-empty grasps (paper widths and depth offsets, grasp NMS).
+   non-empty grasps (paper widths and depth offsets, grasp NMS);
+4. with ``fit`` (simbench's post-processing, as for the planar detectors:
+   :func:`simbench.geometry.grasp_fit.fit_graspset`) each grasp's width and centre are
+   re-measured from the observed cloud, its depth deepened to ``deepen_to`` where the gripper
+   stays free, and colliding grasps dropped: the search keeps the sample nearest the surface,
+   whose pads pinch only an object's top edge.
 
 Weights: ``simbench/policies/locnet/model.pt`` (``simbench.api.weights.policy_path``) unless
 ``weights=PATH`` is given; they are trained by ``simbench train locnet``.
@@ -30,6 +35,7 @@ from simbench.api.weights import policy_path
 from simbench.detectors.locnet.net import LocNet, LocNetConfig
 from simbench.detectors.locnet.search import SearchParams, feasible_grasp_search
 from simbench.detectors.locnet.targets import network_input
+from simbench.geometry.grasp_fit import FitConfig, fit_graspset
 from simbench.nn.threads import torch_threads
 
 __all__ = ["LocNetDetector", "LocNetDetectorConfig", "load_locnet"]
@@ -51,6 +57,9 @@ class LocNetDetectorConfig:
     weights: str | None = option(None, "model.pt to load (default simbench/policies/locnet/model.pt)")
     threads: int | None = option(1, "torch threads inside detect (None or 0: unchanged)")
     search: SearchParams = option(SearchParams(), "the feasible grasp search on the network outputs")
+    fit: bool = option(True, "fit centres, widths and depths to the observed cloud, drop colliding grasps")
+    deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
+    width_margin: float = option(0.02, "with fit: added to a measured width (m)")
 
 
 @register("locnet")
@@ -65,6 +74,7 @@ class LocNetDetector(Detector):
         self.model = load_locnet(self.weights)
         self.params = cfg.search
         self.threads = cfg.threads
+        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to) if cfg.fit else None
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
@@ -79,5 +89,8 @@ class LocNetDetector(Detector):
                 q = self.model.view_angle_at(feats, b, torch.as_tensor(v), torch.as_tensor(u))
             return torch.softmax(q, dim=1).numpy()
 
-        return feasible_grasp_search(obs.depth, obs.K, obs.world_T_cam, prob, class_prob_at,
-                                     cfg.num_views, cfg.num_angles, cfg.scale, self.params)
+        gs = feasible_grasp_search(obs.depth, obs.K, obs.world_T_cam, prob, class_prob_at,
+                                   cfg.num_views, cfg.num_angles, cfg.scale, self.params)
+        if self.fit is not None:
+            gs = fit_graspset(gs, obs.depth, obs.K, obs.world_T_cam, self.fit)
+        return gs
