@@ -28,7 +28,7 @@ the differential IK cannot bring to the grasp pose, which the reachability check
 is reported apart (``failure="unreached"``): a failure of the controller, not a collision.
 
 Measured, 2 shared CPU cores (numbers in the commit log). Test scene of
-tests/test_executor.py (primitive objects): one pick-and-place is 5.7–8.8 s simulated
+tests/control/test_executor.py (primitive objects): one pick-and-place is 5.7–8.8 s simulated
 (mean 7.0 s) and ~0.2 s wall: physics 73 %, IK 23 % (0.15 ms per mink step, ~300 steps
 plus two ~1 ms reachability solves), other 4 %. Table-4 scenes (mesh objects, antipodal,
 42 counted attempts, ``simbench bench attempt --track all``): 5.75 s simulated and 0.33 s

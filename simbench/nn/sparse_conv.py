@@ -1,6 +1,6 @@
 """Sparse 3D convolution in pure PyTorch (coordinate hashing + kernel maps).
 
-Convention (shared with the dense references in ``tests/test_sparse_conv.py``)
+Convention (shared with the dense references in ``tests/nn/test_sparse_conv.py``)
 -------------------------------------------------------------------------------
 A kernel of size ``k`` has per-axis offsets ``d in {-p, ..., k - 1 - p}`` with
 ``p = (k - 1) // 2`` (so ``{-1, 0, 1}`` for k = 3 and ``{0, 1}`` for k = 2).

@@ -1,6 +1,6 @@
 """Wrist RGB-D rendering from a MuJoCo camera: intrinsics, OpenCV pose, four render passes.
 
-Projection (verified in tests/test_sensing.py against rendered images). MuJoCo renders a
+Projection (verified in tests/sensing/test_sensing.py against rendered images). MuJoCo renders a
 camera with an OpenGL frustum whose near-plane window is ``[left, right] × [bottom, top]``
 at distance ``near``. A pixel spans one unit and OpenCV puts pixel centres at integer
 coordinates, so a camera-frame point ``(x, y, z)`` (OpenCV: x right, y down, z forward)

@@ -54,7 +54,7 @@ ARM_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 # down (optical axis -z), image up = +x (away from the robot), image right = -y, so the image
 # centre is the workspace centre (0.5, 0, 0) on the table top z = 0, 0.5 m below the camera.
 # The TCP is then at (0.435, 0, 0.415), approach -z, fingers closing along y. Solved offline by
-# damped least squares from the Franka "ready" pose; tests/test_robot.py checks it.
+# damped least squares from the Franka "ready" pose; tests/world/test_robot.py checks it.
 HOME_QPOS = np.array([0.0, -0.3959, 0.0, -2.1831, 0.0, 1.7872, 0.7854])
 
 
