@@ -121,7 +121,7 @@ class HUDRDetector(Detector):
         # docs/conventions.md).
         above = (seg.heights > self.segmenter.min_height) & (obs.depth > 0) & ~seg.depth_edges
         K = np.asarray(obs.K, dtype=np.float64)
-        columns, column_of, tops = glass_columns(seg, K, above)
+        columns, _ = glass_columns(seg, K, above)
         parts: list[Candidates] = []
         owner: list[int] = []  # instance of each part
         for i in range(seg.n_instances):
@@ -136,9 +136,7 @@ class HUDRDetector(Detector):
                 st.planes[i] += 1
                 pg = corner_grasp(plane_rectangle(cluster, plane), away=-up)
                 support = plane.inliers.size / len(cluster)
-                # A glass object's opening spans its column's top layer too (glass.py).
-                spread = np.vstack([cluster, tops[i]]) if i in tops else cluster
-                parts.append(plane_candidates(pg, spread, support, up, d, self.geometry))
+                parts.append(plane_candidates(pg, cluster, support, up, d, self.geometry))
                 owner.append(i)
         C = Candidates.concat(parts)
         instance = np.repeat(np.asarray(owner, dtype=np.int64), [len(p.score) for p in parts])
@@ -148,7 +146,7 @@ class HUDRDetector(Detector):
         T = np.asarray(obs.world_T_cam, dtype=np.float64)
         R_w = np.einsum("ij,njk->nik", T[:3, :3], C.R)
         t_w = C.t @ T[:3, :3].T + T[:3, 3]
-        free, sel = self._filter(T, R_w, t_w, seg.points[above], columns, column_of, instance, seg, C)
+        free, sel = self._filter(T, R_w, t_w, np.vstack([seg.points[above], columns]), seg, C)
         np.add.at(st.free, instance[free], 1)
         np.add.at(st.kept, instance[sel], 1)
         if sel.size == 0:
@@ -165,39 +163,28 @@ class HUDRDetector(Detector):
         _, clusters = consistent_cluster(labels, self.min_cluster)
         return [pts[c] for c in clusters]
 
-    def _filter(self, T: FloatArray, R_w: FloatArray, t_w: FloatArray, observed: FloatArray,
-                columns: FloatArray, column_of: NDArray[np.int64], instance: NDArray[np.int64],
+    def _filter(self, T: FloatArray, R_w: FloatArray, t_w: FloatArray, scene: FloatArray,
                 seg: Segmentation, C: Candidates) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Collision check of the world-frame candidates ``R_w``, ``t_w`` against the
-        ``observed`` points and the glass ``columns`` (camera frame; a candidate of instance
-        ``i`` ignores the column of ``i``, ``column_of``) and the table, then grasp NMS:
-        (the free candidates, the kept ones best first)."""
+        """Collision check of the world-frame candidates ``R_w``, ``t_w`` against ``scene``
+        (camera frame) and the table, then grasp NMS: (the free candidates, the kept ones
+        best first)."""
+        none = np.zeros(0, dtype=np.intp)
+        if len(scene) == 0:
+            return none, none
+        scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]
+        # Flying pixels at depth edges have few neighbours (the rule simbench antipodal uses).
+        dense = cKDTree(scene).query_ball_point(scene, 0.01, return_length=True) >= 5
+        scene = scene[dense]
+        if len(scene) == 0:
+            return none, none
         # The table is horizontal in the world (docs/conventions.md): its height is the world z
         # of the foot of the perpendicular from the camera, −d·n in the camera frame.
-        table_z = float((T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3])[2])
+        table_world = T[:3, :3] @ (-seg.table_offset * seg.table_normal) + T[:3, 3]
         poses = np.tile(np.eye(4), (len(C.score), 1, 1))
         poses[:, :3, :3], poses[:, :3, 3] = R_w, t_w
-        free = np.zeros(len(C.score), dtype=bool)
-        # One cloud per glass instance with candidates (all columns but its own), one for the rest.
-        groups = [(instance == i, column_of != i) for i in np.unique(column_of) if np.any(instance == i)]
-        rest = ~np.any([g for g, _ in groups], axis=0) if groups else np.ones(len(C.score), dtype=bool)
-        groups.append((rest, np.ones(len(columns), dtype=bool)))
-        for members, cols in groups:
-            k = np.flatnonzero(members)
-            scene = self._obstacles(np.vstack([observed, columns[cols]]), T)
-            if k.size and len(scene):
-                free[k] = collision_free(scene, poses[k], C.width[k], C.depth[k], table_z,
-                                         geometry=self.geometry)
+        free = collision_free(scene, poses, C.width, C.depth, float(table_world[2]),
+                              geometry=self.geometry)
         k = np.flatnonzero(free)
         if k.size == 0:
             return k, k
         return k, k[grasp_nms(R_w[k], t_w[k], C.score[k], 0.03, 30.0, self.top_k)]
-
-    @staticmethod
-    def _obstacles(scene: FloatArray, T: FloatArray) -> FloatArray:
-        """Camera-frame obstacle points, 4 mm voxels, in the world, without flying pixels."""
-        if len(scene) == 0:
-            return scene
-        scene = scene[voxel_downsample(scene, 0.004)] @ T[:3, :3].T + T[:3, 3]
-        # Flying pixels at depth edges have few neighbours (the rule simbench antipodal uses).
-        return scene[cKDTree(scene).query_ball_point(scene, 0.01, return_length=True) >= 5]

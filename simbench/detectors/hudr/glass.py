@@ -11,10 +11,6 @@ valid points above the table, or ``default_top`` (80 mm) without any. Rays throu
 silhouette reach the table beyond the object's foot, so the column over-covers: it is a
 conservative obstacle. The points at ``top`` also give the glass object's width to the
 grasp construction (the true surface readings are sparse).
-
-A glass object's own column over-covers it most (the silhouette rays pass beyond its foot,
-and the mask takes in the holes around it), so the detector checks each glass instance's
-grasps against the *other* instances' columns only; its own top layer sets the opening.
 """
 from __future__ import annotations
 
@@ -30,12 +26,11 @@ FloatArray = NDArray[np.float64]
 
 def glass_columns(seg: Segmentation, K: FloatArray, above: NDArray[np.bool_],
                   step: int = 3, dz: float = 0.01,
-                  default_top: float = 0.08) -> tuple[FloatArray, NDArray[np.int64], dict[int, FloatArray]]:
-    """Column points ``(N, 3)`` (camera frame) of all glass instances, the instance of each
-    point ``(N,)``, and per instance its top layer (the points at height ``top``)."""
+                  default_top: float = 0.08) -> tuple[FloatArray, dict[int, FloatArray]]:
+    """Column points ``(N, 3)`` (camera frame) of all glass instances, and per instance its
+    top layer (the points at height ``top``)."""
     n, d = seg.table_normal, seg.table_offset
     cols: list[FloatArray] = []
-    owner: list[NDArray[np.int64]] = []
     tops: dict[int, FloatArray] = {}
     for i in np.flatnonzero(seg.glass):
         m = seg.labels == i
@@ -53,8 +48,7 @@ def glass_columns(seg: Segmentation, K: FloatArray, above: NDArray[np.bool_],
         s = (levels[:, None] - d) / nr[None, :]                    # (L, R) ray parameters
         pts = (s[..., None] * rays[None]).reshape(-1, 3)
         cols.append(pts)
-        owner.append(np.full(len(pts), i, dtype=np.int64))
         tops[int(i)] = (s[-1][:, None] * rays)
     if not cols:
-        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64), tops
-    return np.concatenate(cols), np.concatenate(owner), tops
+        return np.zeros((0, 3)), tops
+    return np.concatenate(cols), tops
