@@ -11,8 +11,9 @@ a one-line doc (:func:`option`), and names it in its ``Config`` class attribute:
 
 - an unknown key is an error naming the allowed keys;
 - a value is checked against the field's annotation (``int``, ``float`` (an int is
-  accepted), ``bool``, ``str``, ``Literal[...]``, ``tuple[T, ...]``, ``X | None``) and is
-  an error naming the field, the expected type and the value;
+  accepted), ``bool`` (``true``/``false`` in any case too), ``str``, ``Literal[...]``,
+  ``tuple[T, ...]``, ``X | None``) and is an error naming the field, the expected type and
+  the value;
 - a field that is itself a config dataclass takes dotted keys (``grasper.n_seeds=100``).
 
 :func:`config_dict` is the resolved configuration as plain JSON data: the run manifest
@@ -90,6 +91,8 @@ def _coerce(tp: Any, value: Any) -> Any:
     if tp is bool:
         if isinstance(value, bool):
             return value
+        if isinstance(value, str) and value.lower() in ("true", "false"):  # shell spelling
+            return value.lower() == "true"
         raise TypeError
     if tp is int:
         if isinstance(value, int) and not isinstance(value, bool):

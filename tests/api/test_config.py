@@ -33,6 +33,9 @@ def test_fills_and_coerces() -> None:
     assert build_config(Outer, {}) == Outer()
     assert resolve_config(Outer, Outer(n=9), {"x": 1.5}) == Outer(n=9, x=1.5)
     assert config_dict(c) == {"n": 4, "x": 2.0, "name": "a", "sizes": [0.1, 2.0], "flag": True, "inner": {"k": 7}}
+    # Booleans as a shell user types them (NAME[flag=false]) as well as Python's spelling.
+    assert build_config(Outer, {"flag": "false"}).flag is False
+    assert build_config(Outer, {"flag": "TRUE"}).flag is True
 
 
 @pytest.mark.parametrize("options, message", [
@@ -40,6 +43,7 @@ def test_fills_and_coerces() -> None:
     ({"n": 1.5}, "option 'n' must be int, got 1.5"),
     ({"n": True}, "option 'n' must be int, got True"),
     ({"flag": 1}, "option 'flag' must be bool, got 1"),
+    ({"flag": "yes"}, "option 'flag' must be bool, got 'yes'"),
     ({"sizes": 3}, r"option 'sizes' must be tuple\[float, ...\], got 3"),
     ({"inner.j": 1}, "unknown option 'j'; allowed: k"),
     ({"x.y": 1}, "option 'x' has no fields"),
