@@ -130,6 +130,36 @@ def test_detector_on_rendered_frame(track: str, min_on: float) -> None:
     assert fraction_on_objects(gs, obs) >= min_on
     det.reset(0)
     assert np.array_equal(det.detect(_blind(obs)).array, gs.array)   # deterministic
+    # The stage counts add up: the kept grasps are the output, each stage a subset of the last.
+    st = det.last_stages
+    assert st is not None and st.kept.sum() == len(gs)
+    assert np.all((st.kept <= st.free) & (st.free <= st.candidates) & (st.planes <= st.clusters))
+    assert np.all(st.candidates[st.planes == 0] == 0)
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 3.0, 8.0])
+def test_tilted_top_keeps_every_finger_corner_off_the_table(tilt_deg: float) -> None:
+    # A 30 mm tall, 50 mm wide top whose fitted plane is tilted a few degrees (RANSAC on noisy
+    # depth): every candidate must pass the collision check's table test, which tests the
+    # corners of the finger boxes (3 mm), with nothing else in the scene.
+    from simbench.detectors.hudr.candidates import plane_candidates
+    from simbench.detectors.hudr.grasp_from_plane import PlaneGrasp
+    from simbench.geometry.gripper import collision_free
+
+    a = np.radians(tilt_deg)
+    x = np.array([0.0, np.sin(a), -np.cos(a)])          # approach, tilted about the world x axis
+    y = np.array([0.0, np.cos(a), np.sin(a)])            # closing axis, tilted with it
+    R = np.stack([x, y, np.cross(x, y)], axis=1)
+    up, table_offset = np.array([0.0, 0.0, 1.0]), 0.0    # camera frame = world here
+    centre = np.array([0.0, 0.0, 0.030])
+    cluster = centre + np.stack(np.meshgrid(np.linspace(-0.02, 0.02, 9), np.linspace(-0.025, 0.025, 11),
+                                            [0.0]), -1).reshape(-1, 3)
+    pg = PlaneGrasp(R=R, centre=centre, theta=0.0, width=0.05, long_side=0.05)
+    C = plane_candidates(pg, cluster, 1.0, up, table_offset)
+    assert len(C.score) > 0
+    poses = np.tile(np.eye(4), (len(C.score), 1, 1))
+    poses[:, :3, :3], poses[:, :3, 3] = C.R, C.t
+    assert collision_free(np.zeros((0, 3)), poses, C.width, C.depth, 0.0).all()
 
 
 def test_detector_empty_inputs() -> None:

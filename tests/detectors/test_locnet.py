@@ -224,3 +224,8 @@ def test_shipped_weights_on_rendered_frames() -> None:
         print(f"locnet {track}: {len(gs)} grasps, {100 * frac:.0f} % on objects, {1000 * dt:.0f} ms CPU")
         assert frac >= least, f"locnet {track}: only {100 * frac:.0f} % of grasps on objects"
         assert dt < 3.0
+    # The grasp fit (default) re-seats the search's grasps: never shallower, and the same
+    # network output without it (fit=false) is the search's own set.
+    raw = get_detector("locnet[fit=false]").detect(bare)
+    assert len(raw) > 0 and gs.depths.min() >= raw.depths.min() - 1e-9
+    assert gs.depths.max() > raw.depths.max()            # some grasps were deepened
