@@ -12,6 +12,10 @@ steps, training wall seconds so far, the mean training loss of the stage's last 
 and AP per track; the plot of both against steps is written next to the CSV (``.png``).
 A model has converged when its test AP stops rising from one doubling of the steps to the
 next. Extra ``simbench train`` flags go after ``--`` (e.g. ``-- --batch-size 8``).
+
+Staging is one run only for a constant learning rate (``ggcnn``, ``grconvnet``): a model whose
+schedule spans ``--steps`` (``locnet``'s and ``monodepth``'s cosine decay) needs one ``--out``
+per point, each trained to its own step count.
 """
 from __future__ import annotations
 
