@@ -64,13 +64,13 @@ def tables(run: Path, track: str | None) -> str:
     tab = pd.crosstab([a.track, a.family], a.outcome, margins=True, margins_name="all")
     lines += [markdown(tab), ""]
     for col, (edges, label) in BINS.items():
-        if a[col].isna().all():
+        if col not in a or a[col].isna().all():   # runs made before the grasp columns
             continue
         binned = pd.cut(a[col], edges)
         tab = pd.crosstab([a.track, binned], a.outcome)
         tab["success rate"] = (tab.get("success", 0) / tab.sum(axis=1)).round(3)
         lines += [f"### by {label}", "", markdown(tab), ""]
-    if a.tilt_deg.notna().any():
+    if "tilt_deg" in a and a.tilt_deg.notna().any():
         approach = np.where(a.tilt_deg <= 5.0, "vertical (tilt <= 5 deg)", "tilted")
         rate = pd.crosstab([a.track, a.family], approach, values=a.outcome == "success", aggfunc="mean").round(2)
         count = pd.crosstab([a.track, a.family], approach)
