@@ -54,6 +54,7 @@ class Traced(HUDRDetector):
         truth = self.rt.camera.render(self.rt.data).segmentation
         stages = []
         seg, st = self.last_segmentation, self.last_stages
+        size = None if seg is None else np.bincount(seg.labels[seg.labels >= 0], minlength=seg.n_instances)
         for obj in np.unique(truth[truth >= 0]):
             mask = truth == obj
             if mask.sum() < 100:
@@ -63,7 +64,6 @@ class Traced(HUDRDetector):
                 continue
             labels = seg.labels[mask]
             on = np.bincount(labels[labels >= 0], minlength=seg.n_instances)
-            size = np.bincount(seg.labels[seg.labels >= 0], minlength=seg.n_instances)
             parts = np.flatnonzero((on >= 0.5 * size) & (on >= 0.05 * mask.sum()) & (on > 0))
             if parts.size == 0:
                 stages.append("unsegmented")
