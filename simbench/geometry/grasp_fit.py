@@ -16,7 +16,11 @@ closes its pads *symmetrically* about the centre, over the pad span
    down to its own depth and takes the deepest at which its gripper is free (step 3): a pad
    reaching 1 cm past the first surface pinches only an object's top edge;
 3. **collision** — the pre-shaped gripper, swept over the last 10 cm of the approach, must
-   be free of the cloud and the table (:func:`~simbench.geometry.gripper.collision_free`).
+   be free of the cloud and the table (:func:`~simbench.geometry.gripper.collision_free`);
+4. **outline** — with ``oblique_score < 1``, a free grasp whose pad meets the object's outline
+   outside the friction cone, ``φ > atan(friction)`` at either pad
+   (:func:`~simbench.geometry.silhouette.outline_angles`: a pad closing on a chord of a
+   round rim), gets ``score_factor = oblique_score``: it is tried only after the square ones.
 
 ``widen`` lets a detector add its own width rule after step 1 (GA-Grasp's margin near
 depth holes). Pure numpy/scipy; world frame throughout.
@@ -38,6 +42,7 @@ from simbench.geometry.gripper import (
     collision_free,
 )
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
+from simbench.geometry.silhouette import outline_angles
 
 __all__ = ["FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset"]
 
@@ -55,23 +60,30 @@ class FitConfig:
     deepen_to: float = 0.0       # step 2's deepest depth (m); 0 turns it off
     deepen_step: float = 0.01    # step 2's decrement (m): GraspNet's depth bins
     collision_check: bool = True  # step 3
+    oblique_score: float = 1.0   # step 4's score factor; 1 turns it off
+    friction: float = 0.5        # step 4's cone, tan φ ≤ friction (antipodal's default μ)
     geometry: GripperGeometry = DEFAULT_GEOMETRY
 
     def __post_init__(self) -> None:
         if self.width_margin < 0 or self.deepen_to < 0 or self.deepen_step <= 0:
             raise ValueError("need width_margin >= 0, deepen_to >= 0 and deepen_step > 0, got "
                              f"{self.width_margin}, {self.deepen_to}, {self.deepen_step}")
+        if not 0 <= self.oblique_score <= 1 or self.friction <= 0:
+            raise ValueError(f"need 0 <= oblique_score <= 1 and friction > 0, got {self.oblique_score}, "
+                             f"{self.friction}")
 
 
 @dataclass(frozen=True)
 class FittedGrasps:
-    """The fitted grasps, index-aligned with the input: world poses, depths, widths, and
-    ``free`` (False where no depth gave a free gripper: drop those)."""
+    """The fitted grasps, index-aligned with the input: world poses, depths, widths,
+    ``free`` (False where no depth gave a free gripper: drop those) and ``score_factor``
+    (step 4; multiply the scores by it)."""
 
     poses: FloatArray   # (N, 4, 4)
     depths: FloatArray  # (N,)
     widths: FloatArray  # (N,)
     free: NDArray[np.bool_]
+    score_factor: FloatArray  # (N,)
 
 
 def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
@@ -109,8 +121,9 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     widths = np.asarray(widths, dtype=np.float64).reshape(-1).copy()
     n = len(poses)
     free = np.zeros(n, dtype=bool)
+    factor = np.ones(n)
     if n == 0:
-        return FittedGrasps(poses, depths, widths, free)
+        return FittedGrasps(poses, depths, widths, free, factor)
     tree = tree if tree is not None else cKDTree(np.asarray(cloud, dtype=np.float64).reshape(-1, 3))
     levels = np.arange(cfg.deepen_to, 0.0, -cfg.deepen_step) if cfg.deepen_to else np.zeros(0)
     todo = np.ones(n, dtype=bool)
@@ -125,7 +138,12 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
         todo[j] = False
     i = np.flatnonzero(todo)
     poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], cloud, tree, table_z, cfg, widen)
-    return FittedGrasps(poses, depths, widths, free)
+    if cfg.oblique_score < 1:
+        i = np.flatnonzero(free)
+        phi = outline_angles(cloud, poses[i], widths[i], depths[i], geometry=cfg.geometry, tree=tree)
+        oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
+        factor[i[oblique]] = cfg.oblique_score
+    return FittedGrasps(poses, depths, widths, free, factor)
 
 
 def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.floating],
@@ -135,7 +153,8 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
 
     The cloud is the valid depth pixels back-projected (every k-th, at most ``max_points``)
     into the world with ``world_T_cam``; the table height is estimated from it. Returns the
-    free grasps in their input order, camera frame, with the fitted centres, widths and depths.
+    free grasps in their input order, camera frame, with the fitted centres, widths and depths,
+    and their scores times step 4's factor.
     """
     if len(grasps) == 0:
         return grasps
@@ -149,6 +168,7 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
     fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg)
     keep = np.flatnonzero(fit.free)
     t_cam = (fit.poses[keep, :3, 3] - T[:3, 3]) @ T[:3, :3]
-    return GraspSet.from_components(grasps.scores[keep], fit.widths[keep], grasps.rotations[keep], t_cam,
+    scores = grasps.scores[keep] * fit.score_factor[keep]
+    return GraspSet.from_components(scores, fit.widths[keep], grasps.rotations[keep], t_cam,
                                     depths=fit.depths[keep], heights=grasps.heights[keep],
                                     object_ids=grasps.object_ids[keep])

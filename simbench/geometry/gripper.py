@@ -43,6 +43,7 @@ __all__ = [
     "DEFAULT_GEOMETRY",
     "GripperGeometry",
     "box_corners_world",
+    "box_points",
     "closing_region",
     "collision_free",
     "closing_extent",
@@ -50,6 +51,7 @@ __all__ = [
     "gripper_boxes",
     "lowest_fingertip_z",
     "points_between_fingers",
+    "segment_reduce",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -279,6 +281,32 @@ def closing_region(widths: ArrayLike, depths: ArrayLike,
     return c[:, None], h[:, None]
 
 
+def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half: FloatArray,
+               tree: cKDTree) -> tuple[NDArray[np.intp], FloatArray]:
+    """The points inside one grasp-frame box per grasp: ``(grasp index, grasp-frame position)``.
+
+    ``centres``/``half`` ``(N, 3)``; the box is listed by pieces laid out for the largest
+    extents (as in the collision check). Rows come grouped by grasp, ascending; a point near
+    several pieces may appear more than once (min/max reductions do not mind).
+    """
+    world, _, grid, radius = _piece_spheres(poses, centres, half.max(axis=0), MAX_PIECE)
+    npc = int(np.prod(grid))
+    dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
+    busy = np.flatnonzero(np.isfinite(dist))
+    piece, rel, inside = _listed(tree, points, poses, world, busy, radius, npc, centres, half)
+    return piece[inside] // npc, rel[inside]
+
+
+def segment_reduce(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,
+                   empty: float) -> FloatArray:
+    """``(n,)`` ``ufunc``-reduction of ``values`` per row id (``rows`` ascending), ``empty`` elsewhere."""
+    out = np.full(n, empty)
+    if len(rows):
+        starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+        out[rows[starts]] = ufunc.reduceat(values, starts)
+    return out
+
+
 def closing_extent(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
                    geometry: GripperGeometry = DEFAULT_GEOMETRY,
                    tree: cKDTree | None = None) -> tuple[FloatArray, FloatArray]:
@@ -289,30 +317,15 @@ def closing_extent(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths
     """
     P, T, _, d = _as_inputs(points_world, grasp_poses_world, 0.0, depths)
     n = T.shape[0]
-    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
     if n == 0 or len(P) == 0:
-        return lo, hi
+        return np.full(n, np.nan), np.full(n, np.nan)
     g = geometry
     c, h = closing_region(np.full(n, g.max_opening), d, g)
-    c, h = c[:, 0], h[:, 0]
-    tr = tree if tree is not None else cKDTree(P)
     # The region is listed by pieces (as in the collision check), not one bounding ball: the
     # 85 mm × pad box fills a seventh of its ball, and the listing dominated detect() times.
-    world, _, grid, radius = _piece_spheres(T, c, h.max(axis=0), MAX_PIECE)
-    npc = int(np.prod(grid))
-    dist, _ = tr.query(world, k=1, distance_upper_bound=radius)
-    busy = np.flatnonzero(np.isfinite(dist))
-    piece, rel, inside = _listed(tr, P, T, world, busy, radius, npc, c, h)
-    # Per-grasp min/max of y over its inside points (a point listed twice changes neither);
-    # ``piece`` is sorted, so one segmented reduction each does it.
-    grasp = piece // npc
-    if len(grasp):
-        starts = np.flatnonzero(np.r_[True, grasp[1:] != grasp[:-1]])
-        first = grasp[starts]
-        hi[first] = np.maximum.reduceat(np.where(inside, rel[:, 1], -np.inf), starts)
-        lo[first] = np.minimum.reduceat(np.where(inside, rel[:, 1], np.inf), starts)
-    none = ~(hi >= lo)
-    lo[none], hi[none] = np.nan, np.nan
+    grasp, rel = box_points(P, T, c[:, 0], h[:, 0], tree if tree is not None else cKDTree(P))
+    lo = segment_reduce(np.minimum, grasp, rel[:, 1], n, np.nan)
+    hi = segment_reduce(np.maximum, grasp, rel[:, 1], n, np.nan)
     return lo, hi
 
 

@@ -110,6 +110,8 @@ class GAGraspDetectorConfig:
     input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
     recentre: bool = option(True, "move each grasp midway between the points its pads will meet (step 4)")
     deepen_to: float = option(0.04, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
+    friction: float = option(0.5, "friction coefficient of the contact-outline test (step 6)")
+    oblique_score: float = option(0.5, "score factor of grasps whose pad meets the outline outside the friction cone (step 6; 1: off)")
 
 
 @register("ga_grasp")
@@ -126,7 +128,8 @@ class GAGraspDetector(Detector):
         fill_holes_px, hole_margin, hole_density = cfg.fill_holes_px, cfg.hole_margin, cfg.hole_density
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
         self.fit = FitConfig(measure_width=width == "cloud", width_margin=width_margin, recentre=cfg.recentre,
-                             deepen_to=cfg.deepen_to, collision_check=collision_check)
+                             deepen_to=cfg.deepen_to, collision_check=collision_check,
+                             oblique_score=cfg.oblique_score, friction=cfg.friction)
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -226,6 +229,7 @@ class GAGraspDetector(Detector):
         keep = np.flatnonzero(fit.free)
         if keep.size == 0:
             return GraspSet.empty()
+        rows[:, 0] *= fit.score_factor
         sel = keep[grasp_nms(R_w[keep], fit.poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))

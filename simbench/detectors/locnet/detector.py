@@ -60,6 +60,7 @@ class LocNetDetectorConfig:
     fit: bool = option(True, "fit centres, widths and depths to the observed cloud, drop colliding grasps")
     deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
+    oblique_score: float = option(1.0, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
 
 
 @register("locnet")
@@ -74,7 +75,8 @@ class LocNetDetector(Detector):
         self.model = load_locnet(self.weights)
         self.params = cfg.search
         self.threads = cfg.threads
-        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to) if cfg.fit else None
+        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to,
+                             oblique_score=cfg.oblique_score) if cfg.fit else None
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config

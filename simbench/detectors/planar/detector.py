@@ -59,6 +59,7 @@ class PlanarConfig:
     fit: bool = option(True, "fit centres, widths and depths to the observed cloud, drop colliding grasps")
     deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
+    oblique_score: float = option(1.0, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
 
 
 class PlanarDetector(Detector):
@@ -79,7 +80,8 @@ class PlanarDetector(Detector):
             raise ValueError(f"{path} holds a {self.cfg.arch} model, not {self.arch}")
         self.threshold, self.min_distance, self.max_grasps = threshold, min_distance, max_grasps
         self.threads = threads
-        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to) if cfg.fit else None
+        self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to,
+                             oblique_score=cfg.oblique_score) if cfg.fit else None
 
     def maps(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """Raw network output (4, S, S) and the crop's inpainted metric depth (S, S)."""
