@@ -53,3 +53,16 @@ def test_an_empty_slab_has_no_angle_and_box_points_match_closing_extent():
     assert np.all(np.diff(grasp) >= 0)
     for i in range(2):
         assert rel[grasp == i, 1].min() == lo[i] and rel[grasp == i, 1].max() == hi[i]
+
+
+def test_fit_step_4_demotes_the_chord_grasp_only():
+    from simbench.geometry.grasp_fit import FitConfig, fit_grasps
+
+    cyl = _cylinder(0.035, 0.1)
+    poses = np.stack([_top_down(0, 0, 0.1), _top_down(0.025, 0, 0.1)])
+    cfg = FitConfig(width_margin=0.01, oblique_score=0.5, collision_check=False)
+    fit = fit_grasps(poses, [0.02, 0.02], [0.08, 0.08], cyl, None, cfg)
+    assert fit.free.all()
+    np.testing.assert_array_equal(fit.score_factor, [1.0, 0.5])
+    off = fit_grasps(poses, [0.02, 0.02], [0.08, 0.08], cyl, None, FitConfig(collision_check=False))
+    np.testing.assert_array_equal(off.score_factor, [1.0, 1.0])

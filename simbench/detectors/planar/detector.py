@@ -59,7 +59,7 @@ class PlanarConfig:
     fit: bool = option(True, "fit centres, widths and depths to the observed cloud, drop colliding grasps")
     deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
-    oblique_score: float = option(1.0, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
+    oblique_score: float = option(0.5, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
 
 
 class PlanarDetector(Detector):
