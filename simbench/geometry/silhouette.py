@@ -4,9 +4,9 @@ A pad presses on an object where the object's outline meets it. Seen along the a
 axis, a pad's contact is a line across the pad's width (``z``); if the outline there runs
 obliquely to the pad, the contact normal leans away from the closing axis by the outline's
 angle ``φ``, and the grip holds only while ``tan φ ≤ μ`` (the friction cone; antipodal
-grasps, Nguyen 1988). A pad closing on a chord of a round rim (the failure the closed loop
-shows for vertical grasps on vessels, docs/detectors/ga_grasp.md) meets the outline at
-large ``φ``; one closing across a diameter, or on a flat face, at ``φ ≈ 0``.
+grasps, Nguyen 1988). A pad closing on a chord of a round rim (the `slipped` vertical grasps
+on vessels of the closed loop, ``results/outline/``) meets the outline at large ``φ``; one
+closing across a diameter, or on a flat face, at ``φ ≈ 0``.
 
 In the grasp frame (x approach, y closing, z = x × y; fingertips at ``x = depth``,
 docs/conventions.md) take the observed points of the slab

@@ -32,16 +32,22 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    card); ``width="net"`` keeps the network's widths. With ``deepen_to`` (4 cm, the deepest
    of the network's depth bins) each grasp takes the deepest depth from there down to its
    own, in 1 cm steps, at which step 5 passes: the closed loop showed the network's 1–2 cm
-   grasps pinching objects' top edges (docs/detectors/ga_grasp.md, *Closed loop*);
+   grasps pinching objects' top edges (results/ga_grasp/README.md, *Closed loop*);
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.geometry.gripper.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
-6. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
+6. the contact-outline test (the grasp fit's step 4, :mod:`simbench.geometry.silhouette`): a
+   grasp whose pad meets the object's outline more than ``atan(friction)`` (μ = 0.5) from
+   square has its score multiplied by ``oblique_score`` (0.5), so it is tried after the square
+   ones: a pad closing on a chord of a round rim squeezes the object out
+   (``results/outline/``);
+7. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
 `simbench eval-ap --split train --max-scenes 10 --max-views 2`), never on the test split;
 ``recentre`` and ``deepen_to`` in the closed loop, on table4 7 × 2 (the test scenes' seeds are
-the benchmark's own: docs/detectors/ga_grasp.md).
+the benchmark's own: results/ga_grasp/README.md); step 6's μ and factor were fixed beforehand
+(antipodal's μ) and only switched on by the closed loop, checked on seed 1.
 
 Weights: ``simbench/policies/ga_grasp/model.pt`` (``simbench train ga_grasp``; model card beside it),
 or ``weights=PATH``. Only RGB, depth, K and the camera pose are read — never ground truth.
@@ -93,7 +99,7 @@ class GAGraspDetectorConfig:
 
     weights: str | None = option(None, "model.pt to load (default simbench/policies/ga_grasp/model.pt)")
     per_seed: int = option(4, "best (angle, depth) cells decoded per seed (step 2)")
-    top_k: int = option(100, "grasps returned after NMS (step 6)")
+    top_k: int = option(100, "grasps returned after NMS (step 7)")
     min_score: float = option(0.0, "grasps scoring at or below this are dropped")
     collision_check: bool = option(True, "remove grasps whose gripper hits the cloud or table (step 5)")
     threads: int | None = option(None, "torch threads inside detect (None or 0: unchanged)")
