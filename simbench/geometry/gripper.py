@@ -173,14 +173,18 @@ def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max
 def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
             busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
             half: FloatArray) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.bool_]]:
-    """Points listed by the pieces ``busy``: their piece, grasp-frame position, inside-the-box flag.
+    """Points listed by the pieces ``busy``: their piece (ascending), grasp-frame position, inside-the-box flag.
 
-    A point near several pieces is listed once per piece (callers that count dedupe).
+    One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
+    within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
+    piece. A point near several pieces is listed once per piece (callers that count dedupe).
     """
-    lists = tree.query_ball_point(world[busy], radius, return_sorted=False)
-    sizes = np.fromiter((len(x) for x in lists), dtype=np.intp, count=busy.size)
-    pidx = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=int(sizes.sum()))
-    piece = np.repeat(busy, sizes)
+    if busy.size == 0:
+        return busy, np.zeros((0, 3)), np.zeros(0, dtype=bool)
+    pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
+    order = np.argsort(pairs["i"], kind="stable")
+    piece = busy[pairs["i"][order]]
+    pidx = pairs["j"][order].astype(np.intp)
     grasp = piece // npc
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])  # grasp frame
