@@ -62,15 +62,16 @@ class FitConfig:
     collision_check: bool = True  # step 3
     oblique_score: float = 1.0   # step 4's score factor; 1 turns it off
     friction: float = 0.5        # step 4's cone, tan φ ≤ friction (antipodal's default μ)
+    outline_above: float = 0.02  # step 4's slab reaches this far above the pads (m)
     geometry: GripperGeometry = DEFAULT_GEOMETRY
 
     def __post_init__(self) -> None:
         if self.width_margin < 0 or self.deepen_to < 0 or self.deepen_step <= 0:
             raise ValueError("need width_margin >= 0, deepen_to >= 0 and deepen_step > 0, got "
                              f"{self.width_margin}, {self.deepen_to}, {self.deepen_step}")
-        if not 0 <= self.oblique_score <= 1 or self.friction <= 0:
-            raise ValueError(f"need 0 <= oblique_score <= 1 and friction > 0, got {self.oblique_score}, "
-                             f"{self.friction}")
+        if not 0 <= self.oblique_score <= 1 or self.friction <= 0 or self.outline_above < 0:
+            raise ValueError("need 0 <= oblique_score <= 1, friction > 0 and outline_above >= 0, got "
+                             f"{self.oblique_score}, {self.friction}, {self.outline_above}")
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,7 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], cloud, tree, table_z, cfg, widen)
     if cfg.oblique_score < 1:
         i = np.flatnonzero(free)
-        phi = outline_angles(cloud, poses[i], widths[i], depths[i], geometry=cfg.geometry, tree=tree)
+        phi = outline_angles(cloud, poses[i], widths[i], depths[i], cfg.outline_above, cfg.geometry, tree)
         oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
         factor[i[oblique]] = cfg.oblique_score
     return FittedGrasps(poses, depths, widths, free, factor)

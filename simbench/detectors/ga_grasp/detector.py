@@ -118,6 +118,7 @@ class GAGraspDetectorConfig:
     deepen_to: float = option(0.04, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
     friction: float = option(0.5, "friction coefficient of the contact-outline test (step 6)")
     oblique_score: float = option(0.5, "score factor of grasps whose pad meets the outline outside the friction cone (step 6; 1: off)")
+    outline_above: float = option(0.02, "step 6 reads the outline from the pads' reach plus this much above it (m)")
 
 
 @register("ga_grasp")
@@ -135,7 +136,8 @@ class GAGraspDetector(Detector):
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
         self.fit = FitConfig(measure_width=width == "cloud", width_margin=width_margin, recentre=cfg.recentre,
                              deepen_to=cfg.deepen_to, collision_check=collision_check,
-                             oblique_score=cfg.oblique_score, friction=cfg.friction)
+                             oblique_score=cfg.oblique_score, friction=cfg.friction,
+                             outline_above=cfg.outline_above)
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
