@@ -54,6 +54,8 @@ def plot(df: pd.DataFrame, path: Path, model: str, steps: int) -> None:
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
     for col in [c for c in df.columns if c.startswith("AP_")]:
         ax.plot(df.scenes, df[col], marker="o", label=col[3:])
+    ax.set_xscale("log", base=2)  # the subsets double
+    ax.set_xticks(df.scenes, [str(n) for n in df.scenes])
     ax.set(xlabel="training scenes per track", ylabel="test AP (%)",
            title=f"{model}: test AP at {steps} steps")
     ax.legend()
