@@ -16,7 +16,6 @@ Extra ``simbench train`` flags go after ``--``.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -24,7 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from experiments.learning_curve import stage_row
+from experiments.learning_curve import curve_parser, stage_row
 
 
 def subset_dataset(src: Path, dst: Path, n: int) -> int:
@@ -64,16 +63,9 @@ def plot(df: pd.DataFrame, path: Path, model: str, steps: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    extra = argv[argv.index("--") + 1:] if "--" in argv else []
-    argv = argv[:argv.index("--")] if "--" in argv else argv
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", required=True, help="a `simbench train` model: ggcnn, grconvnet, ...")
-    ap.add_argument("--data", type=Path, required=True, help="training dataset (its train split)")
-    ap.add_argument("--test", type=Path, required=True, help="dataset whose test split scores each run")
+    ap, argv, extra = curve_parser(__doc__, argv)
     ap.add_argument("--scenes", required=True, help="comma list of training scenes per track")
     ap.add_argument("--steps", type=int, required=True, help="optimiser steps of every run")
-    ap.add_argument("--views", type=int, default=4, help="views per test scene (default 4)")
     ap.add_argument("--jobs", type=int, default=2, help="training runs at once (default 2)")
     ap.add_argument("--out", type=Path, required=True, help="folder for the subsets and runs (resumed)")
     ap.add_argument("--csv", type=Path, required=True)

@@ -65,16 +65,23 @@ def plot(df: pd.DataFrame, path: Path, model: str) -> None:
     fig.savefig(path, dpi=110)
 
 
-def main(argv: list[str] | None = None) -> None:
+def curve_parser(doc: str, argv: list[str] | None) -> tuple[argparse.ArgumentParser, list[str], list[str]]:
+    """The options every curve script shares, plus its argv split at ``--``: (parser, own
+    arguments, extra ``simbench train`` flags)."""
     argv = sys.argv[1:] if argv is None else argv
     extra = argv[argv.index("--") + 1:] if "--" in argv else []
     argv = argv[:argv.index("--")] if "--" in argv else argv
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--model", required=True, help="a `simbench train` model: ggcnn, grconvnet, locnet, ...")
     ap.add_argument("--data", type=Path, required=True, help="training dataset (its train split)")
-    ap.add_argument("--test", type=Path, required=True, help="dataset whose test split scores each stage")
-    ap.add_argument("--steps", required=True, help="comma list of cumulative step counts")
+    ap.add_argument("--test", type=Path, required=True, help="dataset whose test split scores each model")
     ap.add_argument("--views", type=int, default=4, help="views per test scene (default 4)")
+    return ap, argv, extra
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap, argv, extra = curve_parser(__doc__, argv)
+    ap.add_argument("--steps", required=True, help="comma list of cumulative step counts")
     ap.add_argument("--out", type=Path, required=True, help="training run folder (resumed)")
     ap.add_argument("--csv", type=Path, required=True)
     args = ap.parse_args(argv)

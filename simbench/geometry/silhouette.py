@@ -71,5 +71,5 @@ def outline_angles(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths
     zc = -g.pad_width / 2 + bin_w * (np.arange(BINS) + 0.5)
     for side, (ufunc, empty) in enumerate(((np.maximum, -np.inf), (np.minimum, np.inf))):
         ext = segment_reduce(ufunc, key, y, n * BINS, empty).reshape(n, BINS)
-        out[:, side] = _slope_angle(np.where(np.isfinite(ext), ext, np.nan), zc)
+        out[:, side] = _slope_angle(ext, zc)  # empty bins are ±inf: not finite
     return out
