@@ -16,6 +16,9 @@ deep; wider missing regions (out of range, a wall of glass) keep their centre mi
 :func:`local_hole_share` says how much depth is missing around a point: high on glass, low
 beside an opaque edge, whose only holes are a thin stereo shadow; :func:`fill_dense_holes`
 fills only where that share is high (the ``ga_grasp`` network's input).
+:func:`finger_blind_share` says how much of a grasp's finger sweep the camera cannot see:
+the share of the swept fingers' volume whose pixels have no depth, where a finger may meet
+glass that neither the filled cloud nor the collision check knows of.
 """
 from __future__ import annotations
 
@@ -23,7 +26,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fill_dense_holes", "fill_holes", "hole_share_map", "local_hole_share"]
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, gripper_boxes
+
+__all__ = ["fill_dense_holes", "fill_holes", "finger_blind_share", "hole_share_map", "local_hole_share"]
 
 
 def fill_holes(depth: NDArray[np.floating], max_px: int) -> NDArray[np.float32]:
@@ -69,6 +74,48 @@ def fill_dense_holes(depth: NDArray[np.floating], max_px: int, min_share: float,
     return np.where(keep, filled, 0.0).astype(np.float32)
 
 
+def _pixels(K: NDArray[np.floating], p: NDArray[np.float64], shape: tuple[int, ...]
+            ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
+    """Pixel column, row and in-image flag of camera-frame points ``p`` (..., 3).
+
+    Pinhole ``u = fx·x/z + cx`` as ``sensing.camera.Intrinsics.project``; not imported from
+    there: it pulls in MuJoCo, and detectors must not. Points behind the camera are out.
+    """
+    Kd = np.asarray(K, dtype=np.float64)
+    z = np.where(p[..., 2] > 1e-6, p[..., 2], np.nan)
+    with np.errstate(invalid="ignore"):
+        u = np.rint(Kd[0, 0] * p[..., 0] / z + Kd[0, 2])
+        v = np.rint(Kd[1, 1] * p[..., 1] / z + Kd[1, 2])
+        ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < shape[1]) & (v >= 0) & (v < shape[0])
+    return np.where(ok, u, 0).astype(np.intp), np.where(ok, v, 0).astype(np.intp), ok
+
+
+def finger_blind_share(valid: NDArray[np.bool_], K: NDArray[np.floating], world_T_cam: NDArray[np.floating],
+                       poses_world: NDArray[np.floating], widths: NDArray[np.floating],
+                       depths: NDArray[np.floating], sweep: float = 0.10, samples: int = 5,
+                       geometry: GripperGeometry = DEFAULT_GEOMETRY) -> NDArray[np.float64]:
+    """``(N,)`` share of each grasp's two swept finger boxes that the camera sees no depth in.
+
+    The finger boxes (:func:`simbench.geometry.gripper.gripper_boxes` at the pre-shaped
+    opening, extended ``sweep`` back along the approach, as the collision check sweeps them)
+    are sampled on a ``samples``³ grid of cell centres each; a sample counts as blind when its
+    pixel has no depth (``~valid``), so the surface on that ray is unknown and may lie in the
+    finger's way. Samples outside the image count as seen (no evidence either way).
+    """
+    P = np.asarray(poses_world, dtype=np.float64).reshape(-1, 4, 4)
+    if len(P) == 0:
+        return np.zeros(0)
+    c, h = gripper_boxes(widths, depths, geometry, sweep)
+    g = (2 * np.arange(samples) + 1) / samples - 1
+    grid = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    local = c[:, :2, None, :] + grid[None, None] * h[:, :2, None, :]  # (N, 2 fingers, G, 3)
+    world = np.einsum("nij,nfgj->nfgi", P[:, :3, :3], local) + P[:, None, None, :3, 3]
+    T = np.asarray(world_T_cam, dtype=np.float64)
+    u, v, ok = _pixels(K, (world - T[:3, 3]) @ T[:3, :3], valid.shape)
+    blind = ok & ~np.asarray(valid, dtype=bool)[v, u]
+    return blind.reshape(len(P), -1).mean(axis=1)
+
+
 def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_cam: NDArray[np.floating],
                      window_px: int = 31, share: NDArray[np.floating] | None = None) -> NDArray[np.float64]:
     """``(N,)`` share of missing pixels in the ``window_px`` square around each point's image.
@@ -81,15 +128,5 @@ def local_hole_share(valid: NDArray[np.bool_], K: NDArray[np.floating], points_c
     """
     if share is None:
         share = hole_share_map(valid, window_px)
-    p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
-    Kd = np.asarray(K, dtype=np.float64)
-    # Pinhole u = fx·x/z + cx, as sensing.camera.Intrinsics.project; not imported from there:
-    # it pulls in MuJoCo, and detectors must not.
-    z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
-    u = np.rint(Kd[0, 0] * p[:, 0] / z + Kd[0, 2])
-    v = np.rint(Kd[1, 1] * p[:, 1] / z + Kd[1, 2])
-    h, w = valid.shape
-    ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    out = np.zeros(len(p))
-    out[ok] = share[v[ok].astype(int), u[ok].astype(int)]
-    return out
+    u, v, ok = _pixels(K, np.asarray(points_cam, dtype=np.float64).reshape(-1, 3), valid.shape)
+    return np.where(ok, share[v, u], 0.0).astype(np.float64)

@@ -43,12 +43,12 @@ def test_missing_weights_is_a_clear_error() -> None:
 
 
 def test_hole_margin_widens_only_grasps_that_enclose_missing_depth() -> None:
-    # Collision check and outline test off (both read the widths), so both runs keep the same
+    # Collision check, outline and blind-finger tests off (all read the widths), so both runs keep the same
     # grasps in the same order (NMS ignores widths) and only the widths can differ: by
     # hole_margin, or up to the 85 mm stroke.
     obs = rendered_frame("transparent", 1)
     base, wide = (get_detector("ga_grasp", fill_holes_px=15, hole_margin=m, collision_check=False,
-                               oblique_score=1.0) for m in (0.0, 0.02))
+                               oblique_score=1.0, blind_score=1.0) for m in (0.0, 0.02))
     base.reset(0)
     wide.reset(0)
     a, b = base.detect(obs), wide.detect(obs)

@@ -41,7 +41,11 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    square has its score multiplied by ``oblique_score`` (0.5), so it is tried after the square
    ones: a pad closing on a chord of a round rim squeezes the object out
    (``results/outline/``);
-7. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
+7. the blind-finger test (:func:`simbench.geometry.depth_holes.finger_blind_share`): a grasp
+   whose swept fingers cross pixels without depth, more than ``blind_share`` (0) of their
+   volume, has its score multiplied by ``blind_score`` (0.5): a finger there may land on glass
+   that neither the filled cloud nor step 5 knows of (``results/blind/``);
+8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
 `simbench eval-ap --split train --max-scenes 10 --max-views 2`), never on the test split;
@@ -73,7 +77,13 @@ from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.geometry.antipodal import grasp_nms
-from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
+from simbench.geometry.depth_holes import (
+    fill_dense_holes,
+    fill_holes,
+    finger_blind_share,
+    hole_share_map,
+    local_hole_share,
+)
 from simbench.geometry.grasp_fit import FitConfig, fit_grasps
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
@@ -99,7 +109,7 @@ class GAGraspDetectorConfig:
 
     weights: str | None = option(None, "model.pt to load (default simbench/policies/ga_grasp/model.pt)")
     per_seed: int = option(4, "best (angle, depth) cells decoded per seed (step 2)")
-    top_k: int = option(100, "grasps returned after NMS (step 7)")
+    top_k: int = option(100, "grasps returned after NMS (step 8)")
     min_score: float = option(0.0, "grasps scoring at or below this are dropped")
     collision_check: bool = option(True, "remove grasps whose gripper hits the cloud or table (step 5)")
     threads: int | None = option(None, "torch threads inside detect (None or 0: unchanged)")
@@ -119,6 +129,8 @@ class GAGraspDetectorConfig:
     friction: float = option(0.5, "friction coefficient of the contact-outline test (step 6)")
     oblique_score: float = option(0.5, "score factor of grasps whose pad meets the outline outside the friction cone (step 6; 1: off)")
     outline_above: float = option(0.02, "step 6 reads the outline from the pads' reach plus this much above it (m)")
+    blind_score: float = option(0.5, "score factor of grasps whose swept fingers cross pixels without depth (step 7; 1: off)")
+    blind_share: float = option(0.0, "share of the swept fingers' volume without depth above which step 7 applies")
 
 
 @register("ga_grasp")
@@ -160,6 +172,10 @@ class GAGraspDetector(Detector):
             raise ValueError("need input_fill_px >= 0 and 0 <= input_fill_min_share <= 1, got "
                              f"{input_fill_px}, {input_fill_min_share}")
         self.input_fill_px, self.input_fill_min_share = input_fill_px, input_fill_min_share
+        if not 0 <= cfg.blind_score <= 1 or not 0 <= cfg.blind_share < 1:
+            raise ValueError("need 0 <= blind_score <= 1 and 0 <= blind_share < 1, got "
+                             f"{cfg.blind_score}, {cfg.blind_share}")
+        self.blind_score, self.blind_share = cfg.blind_score, cfg.blind_share
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -238,6 +254,9 @@ class GAGraspDetector(Detector):
         if keep.size == 0:
             return GraspSet.empty()
         rows[:, 0] *= fit.score_factor
+        if self.blind_score < 1:
+            blind = finger_blind_share(valid, obs.K, T, fit.poses[keep], fit.widths[keep], fit.depths[keep])
+            rows[keep[blind > self.blind_share], 0] *= self.blind_score
         sel = keep[grasp_nms(R_w[keep], fit.poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))
