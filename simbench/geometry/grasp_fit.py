@@ -20,7 +20,12 @@ closes its pads *symmetrically* about the centre, over the pad span
 4. **outline** — with ``oblique_score < 1``, a free grasp whose pad meets the object's outline
    outside the friction cone, ``φ > atan(friction)`` at either pad
    (:func:`~simbench.geometry.silhouette.outline_angles`: a pad closing on a chord of a
-   round rim), gets ``score_factor = oblique_score``: it is tried only after the square ones.
+   round rim), gets ``score_factor = oblique_score``: it is tried only after the square ones;
+5. **blind fingers** — with ``blind_score < 1`` and the cloud's camera ``view``, a free grasp
+   whose swept fingers cross pixels without depth, more than ``blind_share`` of their volume
+   (:func:`~simbench.geometry.depth_holes.finger_blind_share`), has its ``score_factor``
+   multiplied by ``blind_score``: a finger there may land on glass that neither the filled
+   cloud nor step 3 knows of (``results/blind/``).
 
 ``widen`` lets a detector add its own width rule after step 1 (GA-Grasp's margin near
 depth holes). Pure numpy/scipy; world frame throughout.
@@ -35,6 +40,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from simbench.api.grasps import GraspSet
+from simbench.geometry.depth_holes import finger_blind_share
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     GripperGeometry,
@@ -44,7 +50,7 @@ from simbench.geometry.gripper import (
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.geometry.silhouette import outline_angles
 
-__all__ = ["FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset"]
+__all__ = ["DepthView", "FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset"]
 
 FloatArray = NDArray[np.float64]
 Widen = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
@@ -63,6 +69,8 @@ class FitConfig:
     oblique_score: float = 1.0   # step 4's score factor; 1 turns it off
     friction: float = 0.5        # step 4's cone, tan φ ≤ friction (antipodal's default μ)
     outline_above: float = 0.02  # step 4's slab reaches this far above the pads (m)
+    blind_score: float = 1.0     # step 5's score factor; 1 turns it off
+    blind_share: float = 0.0     # step 5 applies above this share of the fingers' sweep
     geometry: GripperGeometry = DEFAULT_GEOMETRY
 
     def __post_init__(self) -> None:
@@ -72,6 +80,18 @@ class FitConfig:
         if not 0 <= self.oblique_score <= 1 or self.friction <= 0 or self.outline_above < 0:
             raise ValueError("need 0 <= oblique_score <= 1, friction > 0 and outline_above >= 0, got "
                              f"{self.oblique_score}, {self.friction}, {self.outline_above}")
+        if not 0 <= self.blind_score <= 1 or not 0 <= self.blind_share < 1:
+            raise ValueError("need 0 <= blind_score <= 1 and 0 <= blind_share < 1, got "
+                             f"{self.blind_score}, {self.blind_share}")
+
+
+@dataclass(frozen=True)
+class DepthView:
+    """The depth image the cloud came from, for step 5: valid-depth mask (H, W), K, world_T_cam."""
+
+    valid: NDArray[np.bool_]
+    K: FloatArray
+    world_T_cam: FloatArray
 
 
 @dataclass(frozen=True)
@@ -84,7 +104,7 @@ class FittedGrasps:
     depths: FloatArray  # (N,)
     widths: FloatArray  # (N,)
     free: NDArray[np.bool_]
-    score_factor: FloatArray  # (N,)
+    score_factor: FloatArray  # (N,) steps 4 and 5
 
 
 def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
@@ -110,9 +130,10 @@ def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: F
 
 def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
                table_z: float | None, cfg: FitConfig = FitConfig(), tree: cKDTree | None = None,
-               widen: Widen | None = None) -> FittedGrasps:
+               widen: Widen | None = None, view: DepthView | None = None) -> FittedGrasps:
     """Fit world grasps ``poses`` (N, 4, 4) with ``depths``/``widths`` (N,) to the world
-    ``cloud`` (M, 3) above ``table_z`` (None: no table test); steps in the module doc.
+    ``cloud`` (M, 3) above ``table_z`` (None: no table test); steps in the module doc
+    (step 5 needs ``view``).
 
     ``widen(poses, depths, widths) -> widths`` runs after each width measurement (NaN where
     no point lies between the pads). ``tree`` may pass a prebuilt ``cKDTree(cloud)``.
@@ -144,6 +165,11 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
         phi = outline_angles(cloud, poses[i], widths[i], depths[i], cfg.outline_above, cfg.geometry, tree)
         oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
         factor[i[oblique]] = cfg.oblique_score
+    if cfg.blind_score < 1 and view is not None:
+        i = np.flatnonzero(free)
+        share = finger_blind_share(view.valid, view.K, view.world_T_cam, poses[i], widths[i], depths[i],
+                                   geometry=cfg.geometry)
+        factor[i[share > cfg.blind_share]] *= cfg.blind_score
     return FittedGrasps(poses, depths, widths, free, factor)
 
 
@@ -155,18 +181,20 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
     The cloud is the valid depth pixels back-projected (every k-th, at most ``max_points``)
     into the world with ``world_T_cam``; the table height is estimated from it. Returns the
     free grasps in their input order, camera frame, with the fitted centres, widths and depths,
-    and their scores times step 4's factor.
+    and their scores times the factor of steps 4 and 5.
     """
     if len(grasps) == 0:
         return grasps
     T = np.asarray(world_T_cam, dtype=np.float64)
-    pts = depth_to_valid_points(np.asarray(depth, dtype=np.float64), K)
+    d = np.asarray(depth, dtype=np.float64)
+    pts = depth_to_valid_points(d, K)
     if len(pts) == 0:
         return GraspSet.empty()
     pts = pts[:: max(1, -(-len(pts) // max_points))]
     cloud = pts @ T[:3, :3].T + T[:3, 3]
     table_z = estimate_table_height(cloud[:, 2]) if cfg.collision_check else None
-    fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg)
+    view = DepthView(np.isfinite(d) & (d > 0), np.asarray(K, dtype=np.float64), T)
+    fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg, view=view)
     keep = np.flatnonzero(fit.free)
     t_cam = (fit.poses[keep, :3, 3] - T[:3, 3]) @ T[:3, :3]
     scores = grasps.scores[keep] * fit.score_factor[keep]

@@ -41,10 +41,11 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    square has its score multiplied by ``oblique_score`` (0.5), so it is tried after the square
    ones: a pad closing on a chord of a round rim squeezes the object out
    (``results/outline/``);
-7. the blind-finger test (:func:`simbench.geometry.depth_holes.finger_blind_share`): a grasp
-   whose swept fingers cross pixels without depth, more than ``blind_share`` (0) of their
-   volume, has its score multiplied by ``blind_score`` (0.5): a finger there may land on glass
-   that neither the filled cloud nor step 5 knows of (``results/blind/``);
+7. the blind-finger test (the grasp fit's step 5,
+   :func:`simbench.geometry.depth_holes.finger_blind_share`): a grasp whose swept fingers
+   cross pixels without depth, more than ``blind_share`` (0) of their volume, has its score
+   multiplied by ``blind_score`` (0.5): a finger there may land on glass that neither the
+   filled cloud nor step 5 knows of (``results/blind/``);
 8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
@@ -77,14 +78,8 @@ from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
 from simbench.geometry.antipodal import grasp_nms
-from simbench.geometry.depth_holes import (
-    fill_dense_holes,
-    fill_holes,
-    finger_blind_share,
-    hole_share_map,
-    local_hole_share,
-)
-from simbench.geometry.grasp_fit import FitConfig, fit_grasps
+from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
+from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.nn.threads import torch_threads
@@ -149,7 +144,8 @@ class GAGraspDetector(Detector):
         self.fit = FitConfig(measure_width=width == "cloud", width_margin=width_margin, recentre=cfg.recentre,
                              deepen_to=cfg.deepen_to, collision_check=collision_check,
                              oblique_score=cfg.oblique_score, friction=cfg.friction,
-                             outline_above=cfg.outline_above)
+                             outline_above=cfg.outline_above, blind_score=cfg.blind_score,
+                             blind_share=cfg.blind_share)
         if width not in ("cloud", "net"):
             raise ValueError(f"width must be 'cloud' or 'net', got {width!r}")
         if cloud not in ("full", "voxels"):
@@ -172,10 +168,6 @@ class GAGraspDetector(Detector):
             raise ValueError("need input_fill_px >= 0 and 0 <= input_fill_min_share <= 1, got "
                              f"{input_fill_px}, {input_fill_min_share}")
         self.input_fill_px, self.input_fill_min_share = input_fill_px, input_fill_min_share
-        if not 0 <= cfg.blind_score <= 1 or not 0 <= cfg.blind_share < 1:
-            raise ValueError("need 0 <= blind_score <= 1 and 0 <= blind_share < 1, got "
-                             f"{cfg.blind_score}, {cfg.blind_share}")
-        self.blind_score, self.blind_share = cfg.blind_score, cfg.blind_share
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -249,14 +241,12 @@ class GAGraspDetector(Detector):
                 near_hole &= local_hole_share(valid, obs.K, centres, share=share) >= self.hole_density
             return np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
 
-        fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen)
+        view = DepthView(valid, np.asarray(obs.K, dtype=np.float64), T)
+        fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen, view)
         keep = np.flatnonzero(fit.free)
         if keep.size == 0:
             return GraspSet.empty()
         rows[:, 0] *= fit.score_factor
-        if self.blind_score < 1:
-            blind = finger_blind_share(valid, obs.K, T, fit.poses[keep], fit.widths[keep], fit.depths[keep])
-            rows[keep[blind > self.blind_share], 0] *= self.blind_score
         sel = keep[grasp_nms(R_w[keep], fit.poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))

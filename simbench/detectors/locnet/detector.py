@@ -61,6 +61,7 @@ class LocNetDetectorConfig:
     deepen_to: float = option(0.04, "with fit: deepest grasp depth tried (m)")
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
     oblique_score: float = option(0.5, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
+    blind_score: float = option(1.0, "with fit: score factor of grasps whose swept fingers cross pixels without depth (1: off)")
 
 
 @register("locnet")
@@ -76,7 +77,7 @@ class LocNetDetector(Detector):
         self.params = cfg.search
         self.threads = cfg.threads
         self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to,
-                             oblique_score=cfg.oblique_score) if cfg.fit else None
+                             oblique_score=cfg.oblique_score, blind_score=cfg.blind_score) if cfg.fit else None
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
