@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from simbench.api.grasps import GraspSet
-from simbench.geometry.grasp_fit import FitConfig, fit_grasps, fit_graspset
+from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps, fit_graspset
 from simbench.geometry.gripper import DEFAULT_GEOMETRY
 
 TABLE = 0.0
@@ -77,6 +77,31 @@ def test_a_finger_on_a_neighbour_is_dropped() -> None:
     fitted = fit_grasps(T[None], [0.02], [0.085], cloud, TABLE, FitConfig())
     assert not wide.free[0]
     assert fitted.free[0] and fitted.widths[0] == pytest.approx(0.03 + 0.02, abs=1e-9)
+
+
+def test_blind_fingers_demote_only_with_a_view_and_a_factor() -> None:
+    # A camera 0.5 m above the box looking down; blank the pixels where the +x finger
+    # sweeps (inner face 35 mm out at the fitted 5 cm width): that grasp is blind, the one
+    # with the same box 20 cm away is not.
+    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
+    cloud = np.vstack([box, box + [0.2, 0, 0], _table(0.3)])
+    poses = np.stack([_topdown(0.0, 0.0, 0.05), _topdown(0.2, 0.0, 0.05)])
+    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+    cam = np.eye(4)
+    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    cam[:3, 3] = (0, 0, 0.5)
+    valid = np.ones((480, 640), dtype=bool)
+    u = int(round(600 * 0.045 / 0.45 + 320))
+    valid[225:255, u - 15:u + 15] = False
+    view = DepthView(valid, K, cam)
+    args = (poses, [0.02, 0.02], [0.085, 0.085], cloud, TABLE)
+    on = fit_grasps(*args, FitConfig(blind_score=0.5), view=view)
+    assert on.free.all()
+    np.testing.assert_array_equal(on.score_factor, [0.5, 1.0])
+    np.testing.assert_array_equal(fit_grasps(*args, FitConfig(), view=view).score_factor, [1.0, 1.0])
+    np.testing.assert_array_equal(fit_grasps(*args, FitConfig(blind_score=0.5)).score_factor, [1.0, 1.0])
+    with pytest.raises(ValueError, match="blind_score"):
+        FitConfig(blind_score=1.5)
 
 
 def test_fit_graspset_keeps_order_and_camera_frame() -> None:

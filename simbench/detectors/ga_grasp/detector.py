@@ -44,8 +44,8 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
 7. the blind-finger test (the grasp fit's step 5,
    :func:`simbench.geometry.depth_holes.finger_blind_share`): a grasp whose swept fingers
    cross pixels without depth, more than ``blind_share`` (0) of their volume, has its score
-   multiplied by ``blind_score`` (0.5): a finger there may land on glass that neither the
-   filled cloud nor step 5 knows of (``results/blind/``);
+   multiplied by ``blind_score``; off (1) by default: at 0.5 glass collisions halved in the
+   closed loop but slips rose more (``results/blind/``);
 8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
@@ -124,7 +124,7 @@ class GAGraspDetectorConfig:
     friction: float = option(0.5, "friction coefficient of the contact-outline test (step 6)")
     oblique_score: float = option(0.5, "score factor of grasps whose pad meets the outline outside the friction cone (step 6; 1: off)")
     outline_above: float = option(0.02, "step 6 reads the outline from the pads' reach plus this much above it (m)")
-    blind_score: float = option(0.5, "score factor of grasps whose swept fingers cross pixels without depth (step 7; 1: off)")
+    blind_score: float = option(1.0, "score factor of grasps whose swept fingers cross pixels without depth (step 7; 1: off)")
     blind_share: float = option(0.0, "share of the swept fingers' volume without depth above which step 7 applies")
 
 
