@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# ga_grasp's learning curves: test AP against training steps (500 / 1000 / 2000 on all 40
-# training scenes per track) and against training scenes (10 / 20 / 40 per track at 2000
+# ga_grasp's learning curves: test AP against training steps (500 / 1000 / 2000 on all 39
+# training scenes per track) and against training scenes (10 / 20 / 39 per track at 2000
 # steps), each point its own run from scratch (the cosine schedule spans a run's --steps),
 # with the shipped recipe's options (batch 1, lr 5e-4, width x 0.25; view spreading, soft
 # targets and the cylinder head are the trainer's defaults). Two lanes of one thread each.
-#   experiments/ga_grasp_curves.sh RUNS_DIR        then: python experiments/ga_grasp_curves.py RUNS_DIR
+#   experiments/ga_grasp_curves.sh RUNS_DIR        then: python -m experiments.ga_grasp_curves RUNS_DIR
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:?runs folder}"
