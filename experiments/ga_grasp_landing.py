@@ -41,6 +41,10 @@ RULES = {
 }
 
 
+def _pct(hits: np.ndarray) -> str:
+    return f"{100 * hits.mean():.1f} %" if hits.size else "—"
+
+
 def main(spec: str, data: str, split: str, track: str, n_scenes: int, n_views: int, top: int = 5) -> None:
     root = Path(data)
     suite = load_suite(root / "suite.toml")
@@ -79,8 +83,7 @@ def main(spec: str, data: str, split: str, track: str, n_scenes: int, n_views: i
     for lo, hi in zip(BINS[:-1], BINS[1:]):
         m = (s > lo) & (s <= hi)
         m0 = m & (r == 0)
-        pct = lambda x: f"{100 * x.mean():.1f} %" if x.size else "—"  # noqa: E731
-        print(f"| ({lo:.2f}, {hi:.2f}] | {m.sum()} | {pct(~f[m])} | {m0.sum()} | {pct(~f[m0])} |")
+        print(f"| ({lo:.2f}, {hi:.2f}] | {m.sum()} | {_pct(~f[m])} | {m0.sum()} | {_pct(~f[m0])} |")
     print("\n| order | rank-0 collision | top-3 collision |\n|---|--:|--:|")
     for name, hits in reorder.items():
         r0 = np.mean([h[0] for h in hits])

@@ -193,7 +193,8 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
     pts = pts[:: max(1, -(-len(pts) // max_points))]
     cloud = pts @ T[:3, :3].T + T[:3, 3]
     table_z = estimate_table_height(cloud[:, 2]) if cfg.collision_check else None
-    view = DepthView(np.isfinite(d) & (d > 0), np.asarray(K, dtype=np.float64), T)
+    # Step 5 alone reads the view; the valid mask is a pass over every pixel.
+    view = DepthView(np.isfinite(d) & (d > 0), np.asarray(K, dtype=np.float64), T) if cfg.blind_score < 1 else None
     fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg, view=view)
     keep = np.flatnonzero(fit.free)
     t_cam = (fit.poses[keep, :3, 3] - T[:3, 3]) @ T[:3, :3]
