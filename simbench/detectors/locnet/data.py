@@ -18,6 +18,7 @@ import torch
 
 from simbench.dataset.storage import list_views, read_view, view_labels
 from simbench.detectors.locnet.targets import SCALE, ViewTargets, build_targets, multi_hot
+from simbench.files import atomic_path
 
 __all__ = ["LocNetViews", "make_batch"]
 
@@ -69,10 +70,10 @@ class LocNetViews:
             t = self._build(i)
             if cached is not None:
                 cached.parent.mkdir(parents=True, exist_ok=True)
-                tmp = cached.with_name(cached.name + ".tmp.npz")
-                np.savez(tmp, x=t.x, heat=t.heat, label_uv=t.label_uv, label_cls=t.label_cls,
-                         label_score=t.label_score)
-                tmp.replace(cached)
+                # Per-process temporary name: two trainings may share one cache folder.
+                with atomic_path(cached, suffix=".npz") as tmp:
+                    np.savez(tmp, x=t.x, heat=t.heat, label_uv=t.label_uv, label_cls=t.label_cls,
+                             label_score=t.label_score)
         self._mem[i] = t
         return t
 
