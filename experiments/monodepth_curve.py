@@ -86,7 +86,8 @@ def main() -> None:
     csv = args.out / "learning_curve.csv"
     rows = pd.read_csv(csv).to_dict("records") if csv.is_file() else []
     done = {int(r["steps"]) for r in rows}
-    for run in sorted(args.runs.glob("s[0-9]*"), key=lambda p: int(p.name[1:])):
+    runs = [p for p in args.runs.glob("s[0-9]*") if p.is_dir() and p.name[1:].isdigit()]
+    for run in sorted(runs, key=lambda p: int(p.name[1:])):
         if not (run / "model.pt").is_file() or int(run.name[1:]) in done:
             continue
         rows.append(point_row(run, args.test, args.max_views, args.views))
