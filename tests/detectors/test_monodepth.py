@@ -14,6 +14,7 @@ from simbench.api import get_detector
 from simbench.api.detector import Observation
 from simbench.api.weights import policy_path
 from simbench.cli import main
+from simbench.detectors.monodepth.data import CropSampler, TrainView
 from simbench.detectors.monodepth.evaluate import main as evaluate_main
 from simbench.detectors.monodepth.geometry import block_mean_depth, plane_prior, scale_intrinsics
 from simbench.detectors.monodepth.losses import depth_loss
@@ -57,6 +58,17 @@ def test_block_mean_depth_drops_edges_and_holes() -> None:
     d[2:, 3] = 0.3         # an edge inside the lower-right block
     out = block_mean_depth(d, 2)
     assert out.tolist() == [[0.0, 0.5], [0.5, 0.0]]
+
+
+def test_crops_must_be_padded_like_the_frame() -> None:
+    # The network pads to a multiple of 32; a 120 x 160 frame gets 8 rows, so crops must too.
+    view = TrainView(np.zeros((120, 160, 3), np.uint8), np.zeros((120, 160), np.uint16),
+                     scale_intrinsics(K, 4), _down(0.5), 0.0)
+    x, t = CropSampler([view], (88, 128), seed=0, multiple=32).batch(1, 2)
+    assert x.shape == (2, 6, 88, 128) and t.shape == (2, 1, 88, 128)
+    assert CropSampler([view], (200, 200), 0, 32).crop_hw == (120, 160)  # the whole frame
+    with pytest.raises(ValueError, match="padded differently"):
+        CropSampler([view], (80, 112), seed=0, multiple=32)
 
 
 def test_depthnet_shapes_and_prior_init() -> None:

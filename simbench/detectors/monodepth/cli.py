@@ -54,8 +54,10 @@ def add_train_command(tsub: Any, name: str = "monodepth") -> None:
     p.add_argument("--out", required=True, help="output folder (log, checkpoint, model, card); rerun to resume")
     p.add_argument("--steps", type=positive_int, default=1000, help="total optimiser steps (default 1000)")
     p.add_argument("--batch-size", type=positive_int, default=8, help="crops per step (default 8)")
-    p.add_argument("--crop-height", type=positive_int, default=80, help="crop rows at network resolution (default 80)")
-    p.add_argument("--crop-width", type=positive_int, default=112, help="crop columns at network resolution (default 112)")
+    p.add_argument("--crop-height", type=positive_int, default=88,
+                   help="crop rows at network resolution (default 88: padded like the 120-row frame)")
+    p.add_argument("--crop-width", type=positive_int, default=128,
+                   help="crop columns at network resolution (default 128: padded like the 160-column frame)")
     p.add_argument("--lr", type=_positive_float, default=1e-3, help="initial learning rate, cosine decay (default 1e-3)")
     p.add_argument("--channels", type=_channels, default=(12, 24, 48, 64, 96, 128),
                    help="encoder widths per stage, comma list (default 12,24,48,64,96,128)")

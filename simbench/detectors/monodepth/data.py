@@ -107,12 +107,25 @@ def load_train_view(ref: ViewRef, downsample: int) -> TrainView:
 class CropSampler:
     """Seeded random crops (with horizontal flips) of in-memory :class:`TrainView` s."""
 
-    def __init__(self, views: list[TrainView], crop_hw: tuple[int, int], seed: int) -> None:
+    def __init__(self, views: list[TrainView], crop_hw: tuple[int, int], seed: int,
+                 multiple: int = 1) -> None:
+        """``multiple``: the network pads its input to a multiple of this (``DepthNet.multiple``).
+
+        A crop must be padded exactly as the whole frame is at inference (same remainder
+        modulo ``multiple`` in both directions): a network trained on crops padded by 16 rows
+        and read on a frame padded by 8 learns the padding and reads the frame's last rows
+        as an object 14 cm tall (measured, 80 × 112 crops of 120 × 160 frames).
+        """
         if not views:
             raise ValueError("no training views")
         self.views, self.seed = views, seed
         h, w = views[0].rgb.shape[:2]
         self.crop_hw = (min(crop_hw[0], h), min(crop_hw[1], w))
+        if (self.crop_hw[0] - h) % multiple or (self.crop_hw[1] - w) % multiple:
+            raise ValueError(
+                f"a {self.crop_hw[0]}x{self.crop_hw[1]} crop is padded differently from the {h}x{w} frame "
+                f"(the network pads to a multiple of {multiple}): use a crop whose sides differ from the "
+                f"frame's by multiples of {multiple}, or the whole frame")
 
     def batch(self, step: int, batch_size: int) -> tuple[torch.Tensor, torch.Tensor]:
         """``(x (B, 5, ch, cw), target (B, 1, ch, cw) metres)`` of 1-based ``step``."""

@@ -107,7 +107,7 @@ Per-step losses: `train_log.csv`.
 
 
 def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | None = None,
-          steps: int = 1000, batch_size: int = 8, crop: tuple[int, int] = (128, 160),
+          steps: int = 1000, batch_size: int = 8, crop: tuple[int, int] = (88, 128),
           lr: float = 1e-3, seed: int = 0, tracks: tuple[str, ...] | None = None,
           checkpoint_every: int = 100, threads: int = 1, time_limit_s: float | None = None,
           view_stride: int = 1,
@@ -149,7 +149,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: DepthNetConfig | No
 
     t_load = time.perf_counter()
     views = [load_train_view(r, cfg.downsample) for r in refs]
-    sampler = CropSampler(views, crop, seed)
+    sampler = CropSampler(views, crop, seed, model.multiple)
     counts = {t: (len({r.scene for r in refs if r.track == t}), sum(r.track == t for r in refs))
               for t in settings["tracks"]}
     load_s = time.perf_counter() - t_load
