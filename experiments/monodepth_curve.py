@@ -47,18 +47,19 @@ def point_row(run: Path, test: Path, depth_views: int, ap_views: int) -> dict[st
 
 
 def plot(df: pd.DataFrame, path: Path) -> None:
-    """Depth error (left), AP (middle) and closed-loop success (right) against steps."""
+    """Depth error, AP and (where runs exist) closed-loop success against steps."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(12, 3.6))
+    closed = any(c.startswith("success_") for c in df.columns)  # a panel only where runs exist
+    fig, ax = plt.subplots(1, 3 if closed else 2, figsize=(12 if closed else 8, 3.6))
     colours = {"transparent": "tab:blue", "general": "tab:orange", "opaque": "tab:orange"}
     for key in ("opaque", "transparent"):
         ax[0].plot(df.steps, df[f"absrel_{key}"], marker="o", color=colours[key], label=f"{key} objects")
     ax[0].set(ylabel="test AbsRel on object pixels", title="depth error")
-    for i, what in ((1, "AP"), (2, "success")):
+    for i, what in ((1, "AP"), (2, "success"))[:len(ax) - 1]:
         for track in ("transparent", "general"):
             col = f"{what}_{track}"
             if col in df:
