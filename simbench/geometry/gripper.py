@@ -51,7 +51,7 @@ __all__ = [
     "gripper_boxes",
     "lowest_fingertip_z",
     "points_between_fingers",
-    "segment_reduce",
+    "reduce_rows",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -170,26 +170,48 @@ def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max
     return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
 
 
+def _to_grasp_frame(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
+                    index: NDArray[np.intp]) -> FloatArray:
+    """``(M, 3)`` grasp-frame coordinates ``Rᵀ(p − t)`` of ``points[index]``, each in the pose ``grasp``.
+
+    Written out per coordinate, ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2, from
+    nine gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``
+    without gathering an (M, 3, 3) array.
+    """
+    cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
+    xyz = np.ascontiguousarray(points.T)
+    d0, d1, d2 = (xyz[j][index] - cols[3, j][grasp] for j in range(3))
+    out = np.empty((len(grasp), 3))
+    for i in range(3):
+        out[:, i] = cols[i, 0][grasp] * d0 + cols[i, 1][grasp] * d1 + cols[i, 2][grasp] * d2
+    return out
+
+
+def _in_box(rel: FloatArray, centres: FloatArray, half: FloatArray, grasp: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """``(M,)`` ``|rel − centres[grasp]| ≤ half[grasp]`` on every axis."""
+    inside = np.abs(rel[:, 0] - centres[grasp, 0]) <= half[grasp, 0]
+    for k in (1, 2):
+        inside &= np.abs(rel[:, k] - centres[grasp, k]) <= half[grasp, k]
+    return inside
+
+
 def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
             busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
             half: FloatArray) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.bool_]]:
-    """Points listed by the pieces ``busy``: their piece (ascending), grasp-frame position, inside-the-box flag.
+    """Points listed by the pieces ``busy``: their piece, grasp-frame position, inside-the-box flag.
 
     One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
     within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
-    piece. A point near several pieces is listed once per piece (callers that count dedupe).
+    piece, in the tree's order (not sorted). A point near several pieces is listed once per
+    piece (callers that count dedupe).
     """
     if busy.size == 0:
         return busy, np.zeros((0, 3)), np.zeros(0, dtype=bool)
     pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
-    order = np.argsort(pairs["i"], kind="stable")
-    piece = busy[pairs["i"][order]]
-    pidx = pairs["j"][order].astype(np.intp)
+    piece = busy[pairs["i"]]
     grasp = piece // npc
-    R, t = poses[:, :3, :3], poses[:, :3, 3]
-    rel = np.einsum("nji,nj->ni", R[grasp], points[pidx] - t[grasp])  # grasp frame
-    inside = np.all(np.abs(rel - centres[grasp]) <= half[grasp], axis=1)
-    return piece, rel, inside
+    rel = _to_grasp_frame(poses, grasp, points, pairs["j"])
+    return piece, rel, _in_box(rel, centres, half, grasp)
 
 
 def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
@@ -207,28 +229,36 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
     if n == 0 or len(points) == 0:
         return out
     for b in range(nb):
+        # One piece layout per box type, from the largest extents over all N grasps (a grasp's
+        # pieces do not depend on which other grasps are still tested).
         hmax = half[:, b].max(axis=0)
-        world, ph, grid, radius = _piece_spheres(poses, centres[:, b], hmax, max_piece)
+        # A hit flag is final: later boxes test only the grasps that are still free.
+        sub = np.arange(n) if count else np.flatnonzero(out == 0)
+        if sub.size == 0:
+            break
+        world, ph, grid, radius = _piece_spheres(poses[sub], centres[sub, b], hmax, max_piece)
         npc = int(np.prod(grid))
         dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
-        if not count:
-            if np.allclose(half[:, b], hmax):
-                # A point in a piece's inscribed ball lies in the box: a hit without listing.
-                out[np.flatnonzero(dist <= float(ph.min())) // npc] = 1
-            busy = np.flatnonzero(np.isfinite(dist) & (out[np.arange(n * npc) // npc] == 0))
+        hit = np.zeros(sub.size, dtype=bool)
+        if not count and np.allclose(half[:, b], hmax):
+            # A point in a piece's inscribed ball lies in the box: a hit without listing.
+            hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
+        busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
+        if busy.size:
+            piece, rel, inside = _listed(tree, points, poses[sub], world, busy, radius, npc,
+                                         centres[sub, b], half[sub, b])
+            grasp = piece // npc
+            if count:
+                cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
+                cell = np.clip(cell, 0, grid - 1)
+                inside &= np.ravel_multi_index(cell.T, grid) == piece % npc
+            hits = np.bincount(grasp[inside], minlength=sub.size)
         else:
-            busy = np.flatnonzero(np.isfinite(dist))
-        if busy.size == 0:
-            continue
-        piece, rel, inside = _listed(tree, points, poses, world, busy, radius, npc,
-                                     centres[:, b], half[:, b])
-        grasp = piece // npc
+            hits = np.zeros(sub.size, dtype=np.int64)
         if count:
-            cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
-            cell = np.clip(cell, 0, grid - 1)
-            inside &= np.ravel_multi_index(cell.T, grid) == piece % npc
-        hits = np.bincount(grasp[inside], minlength=n)
-        out = out + hits if count else out | (hits > 0)
+            out += hits
+        else:
+            out[sub[hit | (hits > 0)]] = 1
     return out
 
 
@@ -290,24 +320,29 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     """The points inside one grasp-frame box per grasp: ``(grasp index, grasp-frame position)``.
 
     ``centres``/``half`` ``(N, 3)``; the box is listed by pieces laid out for the largest
-    extents (as in the collision check). Rows come grouped by grasp, ascending; a point near
-    several pieces may appear more than once (min/max reductions do not mind).
+    extents (as in the collision check). Rows come in no particular order, and a point near
+    several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
     """
     world, _, grid, radius = _piece_spheres(poses, centres, half.max(axis=0), MAX_PIECE)
     npc = int(np.prod(grid))
-    dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
-    busy = np.flatnonzero(np.isfinite(dist))
-    piece, rel, inside = _listed(tree, points, poses, world, busy, radius, npc, centres, half)
+    # No nearest-point pre-test: most pieces of a closing region hold points, and an empty
+    # piece adds no pair to the listing.
+    piece, rel, inside = _listed(tree, points, poses, world, np.arange(len(world)), radius, npc,
+                                 centres, half)
     return piece[inside] // npc, rel[inside]
 
 
-def segment_reduce(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,
-                   empty: float) -> FloatArray:
-    """``(n,)`` ``ufunc``-reduction of ``values`` per row id (``rows`` ascending), ``empty`` elsewhere."""
-    out = np.full(n, empty)
-    if len(rows):
-        starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
-        out[rows[starts]] = ufunc.reduceat(values, starts)
+def reduce_rows(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,
+                empty: float) -> FloatArray:
+    """``(n,)`` ``ufunc``-reduction (``np.minimum`` or ``np.maximum``) of ``values`` per row id, ``empty`` elsewhere.
+
+    ``rows`` may come in any order (``ufunc.at`` with the reduction's identity, ±∞, as start).
+    """
+    if ufunc not in (np.minimum, np.maximum):
+        raise ValueError(f"reduce_rows takes np.minimum or np.maximum, got {ufunc}")
+    out = np.full(n, np.inf if ufunc is np.minimum else -np.inf)
+    ufunc.at(out, rows, values)
+    out[np.bincount(rows, minlength=n) == 0] = empty
     return out
 
 
@@ -328,8 +363,8 @@ def closing_extent(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths
     # The region is listed by pieces (as in the collision check), not one bounding ball: the
     # 85 mm × pad box fills a seventh of its ball, and the listing dominated detect() times.
     grasp, rel = box_points(P, T, c[:, 0], h[:, 0], tree if tree is not None else cKDTree(P))
-    lo = segment_reduce(np.minimum, grasp, rel[:, 1], n, np.nan)
-    hi = segment_reduce(np.maximum, grasp, rel[:, 1], n, np.nan)
+    lo = reduce_rows(np.minimum, grasp, rel[:, 1], n, np.nan)
+    hi = reduce_rows(np.maximum, grasp, rel[:, 1], n, np.nan)
     return lo, hi
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, box_points, segment_reduce
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, box_points, reduce_rows
 
 __all__ = ["outline_angles"]
 
@@ -65,11 +65,9 @@ def outline_angles(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths
     grasp, rel = box_points(P, T, centres, half, tree if tree is not None else cKDTree(P))
     bin_w = g.pad_width / BINS
     b = np.clip(np.floor((rel[:, 2] + g.pad_width / 2) / bin_w), 0, BINS - 1).astype(np.intp)
-    key = grasp * BINS + b
-    order = np.argsort(key, kind="stable")
-    key, y = key[order], rel[order, 1]
+    key, y = grasp * BINS + b, rel[:, 1]
     zc = -g.pad_width / 2 + bin_w * (np.arange(BINS) + 0.5)
     for side, (ufunc, empty) in enumerate(((np.maximum, -np.inf), (np.minimum, np.inf))):
-        ext = segment_reduce(ufunc, key, y, n * BINS, empty).reshape(n, BINS)
+        ext = reduce_rows(ufunc, key, y, n * BINS, empty).reshape(n, BINS)
         out[:, side] = _slope_angle(ext, zc)  # empty bins are ±inf: not finite
     return out

@@ -50,7 +50,6 @@ def test_an_empty_slab_has_no_angle_and_box_points_match_closing_extent():
     c = np.tile([[0.02 - 0.0175, 0, 0]], (2, 1))
     h = np.tile([[0.0175, 0.0425, 0.011]], (2, 1))
     grasp, rel = box_points(cyl, poses, c, h, cKDTree(cyl))
-    assert np.all(np.diff(grasp) >= 0)
     for i in range(2):
         assert rel[grasp == i, 1].min() == lo[i] and rel[grasp == i, 1].max() == hi[i]
 
