@@ -170,35 +170,32 @@ def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max
     return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
 
 
-def _to_grasp_frame(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
-                    index: NDArray[np.intp]) -> FloatArray:
-    """``(M, 3)`` grasp-frame coordinates ``Rᵀ(p − t)`` of ``points[index]``, each in the pose ``grasp``.
+def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray, index: NDArray[np.intp],
+                 centres: FloatArray, half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """The pairs ``(grasp, points[index])`` whose point lies in the grasp's box: their rows and
+    grasp-frame coordinates ``Rᵀ(p − t)`` ``(K, 3)``.
 
-    Written out per coordinate, ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2, from
-    nine gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``
-    without gathering an (M, 3, 3) array.
+    ``|Rᵀ(p − t) − c| ≤ h`` is tested one axis at a time, each coordinate computed only for
+    the pairs still inside, as ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from
+    gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``.
     """
     cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
     xyz = np.ascontiguousarray(points.T)
-    d0, d1, d2 = (xyz[j][index] - cols[3, j][grasp] for j in range(3))
-    out = np.empty((len(grasp), 3))
+    rows = np.arange(len(grasp))
+    d = [xyz[j][index] - cols[3, j][grasp] for j in range(3)]
+    rel = []
     for i in range(3):
-        out[:, i] = cols[i, 0][grasp] * d0 + cols[i, 1][grasp] * d1 + cols[i, 2][grasp] * d2
-    return out
-
-
-def _in_box(rel: FloatArray, centres: FloatArray, half: FloatArray, grasp: NDArray[np.intp]) -> NDArray[np.bool_]:
-    """``(M,)`` ``|rel − centres[grasp]| ≤ half[grasp]`` on every axis."""
-    inside = np.abs(rel[:, 0] - centres[grasp, 0]) <= half[grasp, 0]
-    for k in (1, 2):
-        inside &= np.abs(rel[:, k] - centres[grasp, k]) <= half[grasp, k]
-    return inside
+        g = grasp[rows]
+        r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
+        keep = np.flatnonzero(np.abs(r - centres[g, i]) <= half[g, i])
+        rows, d, rel = rows[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
+    return rows, np.stack(rel, axis=1) if len(rows) else np.zeros((0, 3))
 
 
 def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
             busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
-            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.bool_]]:
-    """Points listed by the pieces ``busy``: their piece, grasp-frame position, inside-the-box flag.
+            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """The points inside the box listed by the pieces ``busy``: their piece and grasp-frame position.
 
     One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
     within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
@@ -206,12 +203,11 @@ def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatAr
     piece (callers that count dedupe).
     """
     if busy.size == 0:
-        return busy, np.zeros((0, 3)), np.zeros(0, dtype=bool)
+        return busy, np.zeros((0, 3))
     pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
     piece = busy[pairs["i"]]
-    grasp = piece // npc
-    rel = _to_grasp_frame(poses, grasp, points, pairs["j"])
-    return piece, rel, _in_box(rel, centres, half, grasp)
+    rows, rel = _inside_rows(poses, piece // npc, points, pairs["j"], centres, half)
+    return piece[rows], rel
 
 
 def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
@@ -245,14 +241,14 @@ def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centr
             hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
         busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
         if busy.size:
-            piece, rel, inside = _listed(tree, points, poses[sub], world, busy, radius, npc,
-                                         centres[sub, b], half[sub, b])
+            piece, rel = _listed(tree, points, poses[sub], world, busy, radius, npc,
+                                 centres[sub, b], half[sub, b])
             grasp = piece // npc
             if count:
-                cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
+                cell = np.floor((rel - centres[sub[grasp], b] + hmax) / (2 * ph)).astype(np.int64)
                 cell = np.clip(cell, 0, grid - 1)
-                inside &= np.ravel_multi_index(cell.T, grid) == piece % npc
-            hits = np.bincount(grasp[inside], minlength=sub.size)
+                grasp = grasp[np.ravel_multi_index(cell.T, grid) == piece % npc]
+            hits = np.bincount(grasp, minlength=sub.size)
         else:
             hits = np.zeros(sub.size, dtype=np.int64)
         if count:
@@ -327,9 +323,8 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     npc = int(np.prod(grid))
     # No nearest-point pre-test: most pieces of a closing region hold points, and an empty
     # piece adds no pair to the listing.
-    piece, rel, inside = _listed(tree, points, poses, world, np.arange(len(world)), radius, npc,
-                                 centres, half)
-    return piece[inside] // npc, rel[inside]
+    piece, rel = _listed(tree, points, poses, world, np.arange(len(world)), radius, npc, centres, half)
+    return piece // npc, rel
 
 
 def reduce_rows(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,

@@ -5,7 +5,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from simbench.geometry.gripper import (
-    _to_grasp_frame,
+    _inside_rows,
     closing_extent,
     closing_region,
     collision_free,
@@ -76,7 +76,12 @@ def test_grasp_frame_coordinates_are_the_einsum_floats():
     rng = np.random.default_rng(3)
     grasp, index = rng.integers(0, 40, 5000), rng.integers(0, len(cloud), 5000)
     want = np.einsum("nji,nj->ni", poses[grasp, :3, :3], cloud[index] - poses[grasp, :3, 3])
-    np.testing.assert_array_equal(_to_grasp_frame(poses, grasp, cloud, index), want)
+    centres, half = rng.normal(size=(40, 3)) * 0.02, rng.uniform(0.01, 0.08, (40, 3))
+    inside = np.all(np.abs(want - centres[grasp]) <= half[grasp], axis=1)
+    assert 0.05 < inside.mean() < 0.95
+    rows, rel = _inside_rows(poses, grasp, cloud, index, centres, half)
+    np.testing.assert_array_equal(rows, np.flatnonzero(inside))
+    np.testing.assert_array_equal(rel, want[inside])
 
 
 def test_reduce_rows_takes_rows_in_any_order():
