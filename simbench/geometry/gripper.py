@@ -153,6 +153,11 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
 MAX_PIECE = 0.06
 
 
+def _layout(hmax: FloatArray, max_piece: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
+    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``."""
+    return _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+
+
 def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
                    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
     """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
@@ -162,7 +167,7 @@ def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max
     and cost nothing.  ``centres`` ``(N, 3)`` in the grasp frame; ``hmax`` the largest half
     extents over the N boxes (one layout serves all grasps).
     """
-    offs, ph, grid = _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+    offs, ph, grid = _layout(hmax, max_piece)
     npc = offs.shape[0]
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     local = centres[:, None, :] + offs[None]  # (N, P, 3) piece centres
@@ -319,11 +324,15 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     extents (as in the collision check). Rows come in no particular order, and a point near
     several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
     """
-    world, _, grid, radius = _piece_spheres(poses, centres, half.max(axis=0), MAX_PIECE)
+    hmax = half.max(axis=0)
+    world, ph, grid, radius = _piece_spheres(poses, centres, hmax, MAX_PIECE)
     npc = int(np.prod(grid))
-    # No nearest-point pre-test: most pieces of a closing region hold points, and an empty
-    # piece adds no pair to the listing.
-    piece, rel = _listed(tree, points, poses, world, np.arange(len(world)), radius, npc, centres, half)
+    # Only the pieces that overlap the grasp's own box (narrower than the layout's where its
+    # extents are smaller) can hold its points. No nearest-point pre-test: most pieces of a
+    # closing region hold points, and an empty piece adds no pair to the listing.
+    offs, _, _ = _layout(hmax, MAX_PIECE)
+    overlap = np.all(np.abs(offs)[None] - ph <= half[:, None] * (1 + 1e-9) + 1e-12, axis=-1)
+    piece, rel = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
     return piece // npc, rel
 
 

@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from simbench.geometry.gripper import (
     _inside_rows,
+    box_points,
     closing_extent,
     closing_region,
     collision_free,
@@ -69,6 +70,20 @@ def test_closing_extent_and_point_count_are_brute_force(seed):
     c, h = closing_region(widths, depths)
     np.testing.assert_array_equal(points_between_fingers(cloud, poses, widths, depths),
                                   _inside(local, c, h)[:, 0].sum(axis=1))
+
+
+def test_box_points_lists_each_grasps_own_box():
+    """Boxes of different sizes per grasp (as the outline slab's widths): every point inside
+    its grasp's box is listed, and nothing else."""
+    cloud, poses, widths, depths = _scene(5)
+    centres = np.c_[depths - 0.02, np.zeros(len(poses)), np.zeros(len(poses))]
+    half = np.c_[np.full(len(poses), 0.02), widths / 2, np.full(len(poses), 0.011)]
+    inside = _inside(_local(cloud, poses), centres[:, None], half[:, None])[:, 0]
+    grasp, rel = box_points(cloud, poses, centres, half, cKDTree(cloud))
+    listed = {(int(g), *np.round(r, 12)) for g, r in zip(grasp, rel)}
+    local = _local(cloud, poses)
+    want = {(int(g), *np.round(local[g, m], 12)) for g, m in zip(*np.nonzero(inside))}
+    assert len(want) > 1000 and listed == want
 
 
 def test_grasp_frame_coordinates_are_the_einsum_floats():
