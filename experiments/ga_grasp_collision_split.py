@@ -23,7 +23,8 @@ from simbench.api.registry import get_detector
 from simbench.dataset.scene_labels import rows_to_poses
 from simbench.dataset.storage import read_view, view_path
 from simbench.evaluation.ap import _observation, _scene_geometry, taken_grasps
-from simbench.geometry.gripper import _points_in_boxes, collision_free, gripper_boxes
+from simbench.geometry.box_query import points_in_boxes
+from simbench.geometry.gripper import collision_free, gripper_boxes
 from simbench.world.suite import load_suite, stable_seed
 
 PARTS = ("finger", "finger", "palm", "camera")
@@ -39,7 +40,7 @@ def first_part(geo, poses, widths, depths) -> list[str]:
     names = np.where(low, "table", "none").astype(object)
     c, h = gripper_boxes(widths, depths, AP_GEOMETRY, 0.0)
     for b in range(c.shape[1]):
-        hit = _points_in_boxes(geo.tree, geo.samples, poses, c[:, b:b + 1], h[:, b:b + 1], count=False) > 0
+        hit = points_in_boxes(geo.tree, geo.samples, poses, c[:, b:b + 1], h[:, b:b + 1], count=False) > 0
         names[(names == "none") & hit] = PARTS[b]
     return list(names)
 

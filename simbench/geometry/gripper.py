@@ -22,13 +22,7 @@ The approach is a straight line along +x (the executor comes from a pre-grasp po
 back on the approach axis), so the swept volume of a box over the last ``sweep`` metres is
 the same box extended by ``sweep`` toward −x (exact for a translation along a box axis).
 
-Point-in-box queries are exact: every box is cut into near-cubic pieces about as thick as
-the box's thinnest side; a k-d tree of the scene points gives each piece's nearest point
-(in C). A piece with no point in its bounding sphere is empty; one with a point in its
-inscribed ball is a certain hit; only the rest have their points listed and tested in the
-grasp frame. Pieces sized like the 20 mm finger keep the target's own surface, 10 mm away
-at the pre-shaped opening, out of the fingers' spheres, so the common case costs one
-nearest-neighbour query per piece.
+The point-in-box queries are :mod:`simbench.geometry.box_query`'s (exact).
 """
 from __future__ import annotations
 
@@ -39,11 +33,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from simbench.geometry.box_query import box_points, points_in_boxes, reduce_rows
+
 __all__ = [
     "DEFAULT_GEOMETRY",
     "GripperGeometry",
     "box_corners_world",
-    "box_points",
     "closing_region",
     "collision_free",
     "closing_extent",
@@ -51,7 +46,6 @@ __all__ = [
     "gripper_boxes",
     "lowest_fingertip_z",
     "points_between_fingers",
-    "reduce_rows",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -135,134 +129,6 @@ def box_corners_world(poses: FloatArray, centres: FloatArray, half: FloatArray) 
     return np.einsum("nij,nbkj->nbki", poses[:, :3, :3], local) + poses[:, None, None, :3, 3]
 
 
-def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
-    """Cut a box of half extents ``half`` (3,) into a grid of ≤ ``target``-sized pieces.
-
-    Returns the piece centre offsets ``(P, 3)`` (C order over the grid), the piece half
-    extents ``(3,)`` and the grid shape ``(3,)``. Near-cubic pieces keep each piece's
-    bounding sphere tight around it.
-    """
-    counts = np.maximum(1, np.ceil(2 * half / target - 1e-9)).astype(int)
-    ph = half / counts
-    axes = [(-half[k] + ph[k] * (2 * np.arange(counts[k]) + 1)) for k in range(3)]
-    offs = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    return offs, ph, counts
-
-
-# Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
-MAX_PIECE = 0.06
-
-
-def _layout(hmax: FloatArray, max_piece: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
-    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``."""
-    return _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
-
-
-def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
-                   ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
-    """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
-
-    Near-cubic pieces about as big as the box's thinnest side: their bounding spheres stay
-    close to the box, so nearby surfaces (the target 1 cm beside a finger) fall outside them
-    and cost nothing.  ``centres`` ``(N, 3)`` in the grasp frame; ``hmax`` the largest half
-    extents over the N boxes (one layout serves all grasps).
-    """
-    offs, ph, grid = _layout(hmax, max_piece)
-    npc = offs.shape[0]
-    R, t = poses[:, :3, :3], poses[:, :3, 3]
-    local = centres[:, None, :] + offs[None]  # (N, P, 3) piece centres
-    world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
-    return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
-
-
-def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray, index: NDArray[np.intp],
-                 centres: FloatArray, half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
-    """The pairs ``(grasp, points[index])`` whose point lies in the grasp's box: their rows and
-    grasp-frame coordinates ``Rᵀ(p − t)`` ``(K, 3)``.
-
-    ``|Rᵀ(p − t) − c| ≤ h`` is tested one axis at a time, each coordinate computed only for
-    the pairs still inside, as ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from
-    gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``.
-    """
-    cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
-    xyz = np.ascontiguousarray(points.T)
-    rows = np.arange(len(grasp))
-    d = [xyz[j][index] - cols[3, j][grasp] for j in range(3)]
-    rel = []
-    for i in range(3):
-        g = grasp[rows]
-        r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
-        keep = np.flatnonzero(np.abs(r - centres[g, i]) <= half[g, i])
-        rows, d, rel = rows[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
-    return rows, np.stack(rel, axis=1) if len(rows) else np.zeros((0, 3))
-
-
-def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
-            busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
-            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
-    """The points inside the box listed by the pieces ``busy``: their piece and grasp-frame position.
-
-    One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
-    within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
-    piece, in the tree's order (not sorted). A point near several pieces is listed once per
-    piece (callers that count dedupe).
-    """
-    if busy.size == 0:
-        return busy, np.zeros((0, 3))
-    pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
-    piece = busy[pairs["i"]]
-    rows, rel = _inside_rows(poses, piece // npc, points, pairs["j"], centres, half)
-    return piece[rows], rel
-
-
-def _points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
-                     half: FloatArray, *, count: bool,
-                     max_piece: float = MAX_PIECE) -> NDArray[np.int64]:
-    """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
-
-    ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
-    pieces laid out for the largest extents over N (so one k-d tree query serves all grasps);
-    a listed point counts when it is inside the grasp's own box and, for ``count``, when the
-    piece that lists it is the grid cell it falls in (so each point counts once).
-    """
-    n, nb = centres.shape[:2]
-    out = np.zeros(n, dtype=np.int64)
-    if n == 0 or len(points) == 0:
-        return out
-    for b in range(nb):
-        # One piece layout per box type, from the largest extents over all N grasps (a grasp's
-        # pieces do not depend on which other grasps are still tested).
-        hmax = half[:, b].max(axis=0)
-        # A hit flag is final: later boxes test only the grasps that are still free.
-        sub = np.arange(n) if count else np.flatnonzero(out == 0)
-        if sub.size == 0:
-            break
-        world, ph, grid, radius = _piece_spheres(poses[sub], centres[sub, b], hmax, max_piece)
-        npc = int(np.prod(grid))
-        dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
-        hit = np.zeros(sub.size, dtype=bool)
-        if not count and np.allclose(half[:, b], hmax):
-            # A point in a piece's inscribed ball lies in the box: a hit without listing.
-            hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
-        busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
-        if busy.size:
-            piece, rel = _listed(tree, points, poses[sub], world, busy, radius, npc,
-                                 centres[sub, b], half[sub, b])
-            grasp = piece // npc
-            if count:
-                cell = np.floor((rel - centres[sub[grasp], b] + hmax) / (2 * ph)).astype(np.int64)
-                cell = np.clip(cell, 0, grid - 1)
-                grasp = grasp[np.ravel_multi_index(cell.T, grid) == piece % npc]
-            hits = np.bincount(grasp, minlength=sub.size)
-        else:
-            hits = np.zeros(sub.size, dtype=np.int64)
-        if count:
-            out += hits
-        else:
-            out[sub[hit | (hits > 0)]] = 1
-    return out
-
-
 def _as_inputs(points: ArrayLike, poses: ArrayLike, widths: ArrayLike,
                depths: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -297,7 +163,7 @@ def collision_free(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths
     if len(P) and free.any():
         idx = np.flatnonzero(free)
         tr = tree if tree is not None else cKDTree(P)
-        hit = _points_in_boxes(tr, P, T[idx], centres[idx], half[idx], count=False)
+        hit = points_in_boxes(tr, P, T[idx], centres[idx], half[idx], count=False)
         free[idx[hit > 0]] = False
     return free
 
@@ -314,40 +180,6 @@ def closing_region(widths: ArrayLike, depths: ArrayLike,
     h = np.stack([np.full_like(w, geometry.pad_length / 2), w / 2,
                   np.full_like(w, geometry.pad_width / 2)], -1)
     return c[:, None], h[:, None]
-
-
-def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half: FloatArray,
-               tree: cKDTree) -> tuple[NDArray[np.intp], FloatArray]:
-    """The points inside one grasp-frame box per grasp: ``(grasp index, grasp-frame position)``.
-
-    ``centres``/``half`` ``(N, 3)``; the box is listed by pieces laid out for the largest
-    extents (as in the collision check). Rows come in no particular order, and a point near
-    several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
-    """
-    hmax = half.max(axis=0)
-    world, ph, grid, radius = _piece_spheres(poses, centres, hmax, MAX_PIECE)
-    npc = int(np.prod(grid))
-    # Only the pieces that overlap the grasp's own box (narrower than the layout's where its
-    # extents are smaller) can hold its points. No nearest-point pre-test: most pieces of a
-    # closing region hold points, and an empty piece adds no pair to the listing.
-    offs, _, _ = _layout(hmax, MAX_PIECE)
-    overlap = np.all(np.abs(offs)[None] - ph <= half[:, None] * (1 + 1e-9) + 1e-12, axis=-1)
-    piece, rel = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
-    return piece // npc, rel
-
-
-def reduce_rows(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,
-                empty: float) -> FloatArray:
-    """``(n,)`` ``ufunc``-reduction (``np.minimum`` or ``np.maximum``) of ``values`` per row id, ``empty`` elsewhere.
-
-    ``rows`` may come in any order (``ufunc.at`` with the reduction's identity, ±∞, as start).
-    """
-    if ufunc not in (np.minimum, np.maximum):
-        raise ValueError(f"reduce_rows takes np.minimum or np.maximum, got {ufunc}")
-    out = np.full(n, np.inf if ufunc is np.minimum else -np.inf)
-    ufunc.at(out, rows, values)
-    out[np.bincount(rows, minlength=n) == 0] = empty
-    return out
 
 
 def closing_extent(points_world: ArrayLike, grasp_poses_world: ArrayLike, depths: ArrayLike,
@@ -398,7 +230,7 @@ def points_between_fingers(points_world: ArrayLike, grasp_poses_world: ArrayLike
         return np.zeros(T.shape[0], dtype=np.int64)
     c, h = closing_region(w, d, geometry)
     tr = tree if tree is not None else cKDTree(P)
-    return _points_in_boxes(tr, P, T, c, h, count=True)
+    return points_in_boxes(tr, P, T, c, h, count=True)
 
 
 def lowest_fingertip_z(R: ArrayLike, tcp: ArrayLike, widths: ArrayLike,

@@ -25,7 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry, box_points, reduce_rows
+from simbench.geometry.box_query import box_points, reduce_rows
+from simbench.geometry.gripper import DEFAULT_GEOMETRY, GripperGeometry
 
 __all__ = ["outline_angles"]
 

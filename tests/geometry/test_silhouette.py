@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from simbench.geometry.gripper import box_points, closing_extent
+from simbench.geometry.box_query import box_points
+from simbench.geometry.gripper import closing_extent
 from simbench.geometry.silhouette import outline_angles
 
 

@@ -1,0 +1,188 @@
+"""Exact point-in-box queries for many oriented boxes over one k-d tree of a point cloud.
+
+Box ``b`` of grasp ``n`` is axis-aligned in the grasp's frame (pose ``T_n``: rotation ``R``,
+origin ``t``): centre ``c`` and half extents ``h``, so a world point ``p`` is inside when
+``|Rᵀ(p − t) − c| ≤ h`` on every axis (:func:`_inside_rows`).
+
+Every box is cut into near-cubic pieces about as thick as its thinnest side. A k-d tree query
+gives each piece's nearest cloud point (in C): a piece with no point in its bounding sphere is
+empty, one with a point in its inscribed ball a certain hit. Only the rest have their points
+listed (one k-d tree of the piece centres against the cloud's) and tested in the grasp frame,
+one axis at a time. Pieces sized like a gripper's 20 mm finger keep the grasped object's
+surface, 10 mm beside the finger at the pre-shaped opening, out of the finger's spheres, so
+the common collision test costs one nearest-neighbour query per piece.
+
+Pure numpy + scipy; :mod:`simbench.geometry.gripper` builds its collision checks and
+closing-region measurements on these queries.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["MAX_PIECE", "box_points", "points_in_boxes", "reduce_rows"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
+    """Cut a box of half extents ``half`` (3,) into a grid of ≤ ``target``-sized pieces.
+
+    Returns the piece centre offsets ``(P, 3)`` (C order over the grid), the piece half
+    extents ``(3,)`` and the grid shape ``(3,)``. Near-cubic pieces keep each piece's
+    bounding sphere tight around it.
+    """
+    counts = np.maximum(1, np.ceil(2 * half / target - 1e-9)).astype(int)
+    ph = half / counts
+    axes = [(-half[k] + ph[k] * (2 * np.arange(counts[k]) + 1)) for k in range(3)]
+    offs = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    return offs, ph, counts
+
+
+# Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
+MAX_PIECE = 0.06
+
+
+def _layout(hmax: FloatArray, max_piece: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
+    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``."""
+    return _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+
+
+def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
+                   ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
+    """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
+
+    Near-cubic pieces about as big as the box's thinnest side: their bounding spheres stay
+    close to the box, so nearby surfaces (the target 1 cm beside a finger) fall outside them
+    and cost nothing.  ``centres`` ``(N, 3)`` in the grasp frame; ``hmax`` the largest half
+    extents over the N boxes (one layout serves all grasps).
+    """
+    offs, ph, grid = _layout(hmax, max_piece)
+    npc = offs.shape[0]
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    local = centres[:, None, :] + offs[None]  # (N, P, 3) piece centres
+    world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
+    return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
+
+
+def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray, index: NDArray[np.intp],
+                 centres: FloatArray, half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """The pairs ``(grasp, points[index])`` whose point lies in the grasp's box: their rows and
+    grasp-frame coordinates ``Rᵀ(p − t)`` ``(K, 3)``.
+
+    ``|Rᵀ(p − t) − c| ≤ h`` is tested one axis at a time, each coordinate computed only for
+    the pairs still inside, as ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from
+    gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``.
+    """
+    cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
+    xyz = np.ascontiguousarray(points.T)
+    rows = np.arange(len(grasp))
+    d = [xyz[j][index] - cols[3, j][grasp] for j in range(3)]
+    rel = []
+    for i in range(3):
+        g = grasp[rows]
+        r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
+        keep = np.flatnonzero(np.abs(r - centres[g, i]) <= half[g, i])
+        rows, d, rel = rows[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
+    return rows, np.stack(rel, axis=1) if len(rows) else np.zeros((0, 3))
+
+
+def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
+            busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
+            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """The points inside the box listed by the pieces ``busy``: their piece and grasp-frame position.
+
+    One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
+    within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
+    piece, in the tree's order (not sorted). A point near several pieces is listed once per
+    piece (callers that count dedupe).
+    """
+    if busy.size == 0:
+        return busy, np.zeros((0, 3))
+    pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
+    piece = busy[pairs["i"]]
+    rows, rel = _inside_rows(poses, piece // npc, points, pairs["j"], centres, half)
+    return piece[rows], rel
+
+
+def points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
+                     half: FloatArray, *, count: bool,
+                     max_piece: float = MAX_PIECE) -> NDArray[np.int64]:
+    """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
+
+    ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
+    pieces laid out for the largest extents over N (so one k-d tree query serves all grasps);
+    a listed point counts when it is inside the grasp's own box and, for ``count``, when the
+    piece that lists it is the grid cell it falls in (so each point counts once).
+    """
+    n, nb = centres.shape[:2]
+    out = np.zeros(n, dtype=np.int64)
+    if n == 0 or len(points) == 0:
+        return out
+    for b in range(nb):
+        # One piece layout per box type, from the largest extents over all N grasps (a grasp's
+        # pieces do not depend on which other grasps are still tested).
+        hmax = half[:, b].max(axis=0)
+        # A hit flag is final: later boxes test only the grasps that are still free.
+        sub = np.arange(n) if count else np.flatnonzero(out == 0)
+        if sub.size == 0:
+            break
+        world, ph, grid, radius = _piece_spheres(poses[sub], centres[sub, b], hmax, max_piece)
+        npc = int(np.prod(grid))
+        dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
+        hit = np.zeros(sub.size, dtype=bool)
+        if not count and np.allclose(half[:, b], hmax):
+            # A point in a piece's inscribed ball lies in the box: a hit without listing.
+            hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
+        busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
+        if busy.size:
+            piece, rel = _listed(tree, points, poses[sub], world, busy, radius, npc,
+                                 centres[sub, b], half[sub, b])
+            grasp = piece // npc
+            if count:
+                cell = np.floor((rel - centres[sub[grasp], b] + hmax) / (2 * ph)).astype(np.int64)
+                cell = np.clip(cell, 0, grid - 1)
+                grasp = grasp[np.ravel_multi_index(cell.T, grid) == piece % npc]
+            hits = np.bincount(grasp, minlength=sub.size)
+        else:
+            hits = np.zeros(sub.size, dtype=np.int64)
+        if count:
+            out += hits
+        else:
+            out[sub[hit | (hits > 0)]] = 1
+    return out
+
+
+def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half: FloatArray,
+               tree: cKDTree) -> tuple[NDArray[np.intp], FloatArray]:
+    """The points inside one grasp-frame box per grasp: ``(grasp index, grasp-frame position)``.
+
+    ``centres``/``half`` ``(N, 3)``; the box is listed by pieces laid out for the largest
+    extents (as in the collision check). Rows come in no particular order, and a point near
+    several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
+    """
+    hmax = half.max(axis=0)
+    world, ph, grid, radius = _piece_spheres(poses, centres, hmax, MAX_PIECE)
+    npc = int(np.prod(grid))
+    # Only the pieces that overlap the grasp's own box (narrower than the layout's where its
+    # extents are smaller) can hold its points. No nearest-point pre-test: most pieces of a
+    # closing region hold points, and an empty piece adds no pair to the listing.
+    offs, _, _ = _layout(hmax, MAX_PIECE)
+    overlap = np.all(np.abs(offs)[None] - ph <= half[:, None] * (1 + 1e-9) + 1e-12, axis=-1)
+    piece, rel = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
+    return piece // npc, rel
+
+
+def reduce_rows(ufunc: np.ufunc, rows: NDArray[np.intp], values: FloatArray, n: int,
+                empty: float) -> FloatArray:
+    """``(n,)`` ``ufunc``-reduction (``np.minimum`` or ``np.maximum``) of ``values`` per row id, ``empty`` elsewhere.
+
+    ``rows`` may come in any order (``ufunc.at`` with the reduction's identity, ±∞, as start).
+    """
+    if ufunc not in (np.minimum, np.maximum):
+        raise ValueError(f"reduce_rows takes np.minimum or np.maximum, got {ufunc}")
+    out = np.full(n, np.inf if ufunc is np.minimum else -np.inf)
+    ufunc.at(out, rows, values)
+    out[np.bincount(rows, minlength=n) == 0] = empty
+    return out
