@@ -45,25 +45,24 @@ MAX_PIECE = 0.06
 
 
 def _layout(hmax: FloatArray, max_piece: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
-    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``."""
+    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``: their
+    bounding spheres stay close to the box, so nearby surfaces (the target 1 cm beside a
+    finger) fall outside them and cost nothing."""
     return _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
 
 
-def _piece_spheres(poses: FloatArray, centres: FloatArray, hmax: FloatArray, max_piece: float
-                   ) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float]:
-    """World centres ``(N·P, 3)`` of the P pieces of each grasp's box, piece half size, grid, radius.
+def _piece_spheres(poses: FloatArray, centres: FloatArray, offs: FloatArray, ph: FloatArray
+                   ) -> tuple[FloatArray, float]:
+    """World centres ``(N·P, 3)`` of the P pieces ``offs`` (a :func:`_layout`) of each grasp's
+    box, and the radius of a piece's bounding sphere.
 
-    Near-cubic pieces about as big as the box's thinnest side: their bounding spheres stay
-    close to the box, so nearby surfaces (the target 1 cm beside a finger) fall outside them
-    and cost nothing.  ``centres`` ``(N, 3)`` in the grasp frame; ``hmax`` the largest half
-    extents over the N boxes (one layout serves all grasps).
+    ``centres`` ``(N, 3)`` in the grasp frame; one layout, for the largest half extents over
+    the N boxes, serves all grasps.
     """
-    offs, ph, grid = _layout(hmax, max_piece)
-    npc = offs.shape[0]
     R, t = poses[:, :3, :3], poses[:, :3, 3]
     local = centres[:, None, :] + offs[None]  # (N, P, 3) piece centres
-    world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, npc, axis=0)
-    return world, ph, grid, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
+    world = np.einsum("nij,npj->npi", R, local).reshape(-1, 3) + np.repeat(t, offs.shape[0], axis=0)
+    return world, float(np.linalg.norm(ph)) * (1 + 1e-9) + 1e-12
 
 
 def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray, index: NDArray[np.intp],
@@ -128,7 +127,8 @@ def points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centre
         sub = np.arange(n) if count else np.flatnonzero(out == 0)
         if sub.size == 0:
             break
-        world, ph, grid, radius = _piece_spheres(poses[sub], centres[sub, b], hmax, max_piece)
+        offs, ph, grid = _layout(hmax, max_piece)
+        world, radius = _piece_spheres(poses[sub], centres[sub, b], offs, ph)
         npc = int(np.prod(grid))
         dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
         hit = np.zeros(sub.size, dtype=bool)
@@ -163,12 +163,12 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
     """
     hmax = half.max(axis=0)
-    world, ph, grid, radius = _piece_spheres(poses, centres, hmax, MAX_PIECE)
+    offs, ph, grid = _layout(hmax, MAX_PIECE)
+    world, radius = _piece_spheres(poses, centres, offs, ph)
     npc = int(np.prod(grid))
     # Only the pieces that overlap the grasp's own box (narrower than the layout's where its
     # extents are smaller) can hold its points. No nearest-point pre-test: most pieces of a
     # closing region hold points, and an empty piece adds no pair to the listing.
-    offs, _, _ = _layout(hmax, MAX_PIECE)
     overlap = np.all(np.abs(offs)[None] - ph <= half[:, None] * (1 + 1e-9) + 1e-12, axis=-1)
     piece, rel = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
     return piece // npc, rel
