@@ -130,11 +130,17 @@ def points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centre
         offs, ph, grid = _layout(hmax, max_piece)
         world, radius = _piece_spheres(poses[sub], centres[sub, b], offs, ph)
         npc = int(np.prod(grid))
-        dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
+        dist, nearest = tree.query(world, k=1, distance_upper_bound=radius)
         hit = np.zeros(sub.size, dtype=bool)
-        if not count and np.allclose(half[:, b], hmax):
-            # A point in a piece's inscribed ball lies in the box: a hit without listing.
-            hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
+        if not count:
+            if np.allclose(half[:, b], hmax):
+                # A point in a piece's inscribed ball lies in the box: a hit without listing.
+                hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
+            # A piece's nearest point inside its grasp's box is a hit without listing too;
+            # a grasp with a hit lists none of its pieces.
+            near = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
+            rows, _ = _inside_rows(poses[sub], near // npc, points, nearest[near], centres[sub, b], half[sub, b])
+            hit[near[rows] // npc] = True
         busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
         if busy.size:
             piece, rel = _listed(tree, points, poses[sub], world, busy, radius, npc,

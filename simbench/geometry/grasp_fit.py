@@ -107,10 +107,33 @@ class FittedGrasps:
     score_factor: FloatArray  # (N,) steps 4 and 5
 
 
+def _distinct(*arrays: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Rows that are bitwise distinct over ``arrays`` (index-aligned along axis 0): their indices
+    ``first`` and, for every row, the position of its copy in ``first``.
+
+    Every step of the fit is a function of one grasp's own pose, depth and width, so equal rows
+    are fitted once: a network that decodes several (angle, depth) cells at one seed proposes
+    the same pose several times (GA-Grasp's 2048 candidates hold 540–1609 distinct poses on
+    table4 frames), and at a common trial depth (step 2) their fits coincide.
+    """
+    n = len(arrays[0])
+    if n == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    key = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=np.float64).reshape(n, -1)
+                                               for a in arrays], axis=1))
+    rows = key.view(np.dtype((np.void, key.shape[1] * key.itemsize))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    return first, inverse.reshape(-1)
+
+
 def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
              tree: cKDTree, table_z: float | None, cfg: FitConfig,
              widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Steps 1 and 3 at fixed depths: (moved poses, widths, free)."""
+    """Steps 1 and 3 at fixed depths: (moved poses, widths, free), once per distinct grasp."""
+    first, inverse = _distinct(poses, depths, widths)
+    if len(first) < len(poses):
+        p, w, ok = _measure(poses[first], depths[first], widths[first], cloud, tree, table_z, cfg, widen)
+        return p[inverse], w[inverse], ok[inverse]
     poses, widths = poses.copy(), widths.copy()
     g = cfg.geometry
     if cfg.measure_width:
@@ -162,7 +185,10 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], cloud, tree, table_z, cfg, widen)
     if cfg.oblique_score < 1:
         i = np.flatnonzero(free)
-        phi = outline_angles(cloud, poses[i], widths[i], depths[i], cfg.outline_above, cfg.geometry, tree)
+        first, inverse = _distinct(poses[i], widths[i], depths[i])
+        i_once = i[first]
+        phi = outline_angles(cloud, poses[i_once], widths[i_once], depths[i_once], cfg.outline_above,
+                             cfg.geometry, tree)[inverse]
         oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
         factor[i[oblique]] = cfg.oblique_score
     if cfg.blind_score < 1 and view is not None:

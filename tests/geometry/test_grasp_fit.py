@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from box_scenes import box_scene
 
 from simbench.api.grasps import GraspSet
 from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps, fit_graspset
@@ -121,3 +122,25 @@ def test_fit_graspset_keeps_order_and_camera_frame() -> None:
     assert len(out) == 1 and out.scores[0] == pytest.approx(0.9)   # the table grasp hits the table
     np.testing.assert_allclose(out.translations[0, :2], [0.0, 0.0], atol=1e-3)
     assert 0.03 <= out.widths[0] <= 0.085 and out.depths[0] >= 0.02
+
+
+def test_each_grasp_is_fitted_as_if_alone_and_repeats_once() -> None:
+    """The full fit (width, recentre, deepen, collision, outline) of a set with repeated
+    proposals, as a network decodes several depth cells at one pose, equals fitting every
+    grasp on its own: the repeats are fitted once and share the answer bit for bit."""
+    cloud, poses, widths, depths = box_scene(3, n_grasps=40)
+    rng = np.random.default_rng(0)
+    # Each pose three times: twice with one (depth, width), once with another; depths on
+    # 1 cm cells, so the repeats also meet at step 2's trial depths.
+    order = rng.permutation(120)
+    rep, variant = np.repeat(np.arange(40), 3)[order], np.tile([0, 0, 1], 40)[order]
+    depths = np.round(rng.uniform(0.0, 0.04, (40, 2)), 2)[rep, variant]
+    widths = rng.uniform(0.0, 0.085, (40, 2))[rep, variant]
+    cfg = FitConfig(recentre=True, deepen_to=0.04, oblique_score=0.5)
+    fit = fit_grasps(poses[rep], depths, widths, cloud, 0.0, cfg)
+    for k, i in enumerate(rep):
+        one = fit_grasps(poses[i:i + 1], depths[k:k + 1], widths[k:k + 1], cloud, 0.0, cfg)
+        assert np.array_equal(fit.poses[k], one.poses[0]) and fit.depths[k] == one.depths[0]
+        assert fit.widths[k] == one.widths[0] and fit.free[k] == one.free[0]
+        assert fit.score_factor[k] == one.score_factor[0]
+    assert fit.free.any() and not fit.free.all() and (fit.score_factor < 1).any()
