@@ -74,6 +74,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"replay {what}: {len(r.replayed)} attempts, identical to the recorded ones: {outcomes}")
         return 0
     print(f"replay {what}: differs from the recorded episode: " + "; ".join(r.differences))
+    if r.machine:
+        print(f"the run was {r.machine}: float kernels differ across CPUs, so episodes diverge "
+              "there without any change of code or weights (compare such runs with simbench compare)")
     return 1
 
 

@@ -7,7 +7,9 @@ episode can be re-simulated in this process, with the detector built from the re
 recorder (:class:`simbench.harness.video.EpisodeVideo`, wrist | outside view with the
 outcome overlays). The replay's attempts are compared with the recorded ones on what the
 judge decided (attempt number, outcome, object); :attr:`Replay.identical` says whether they
-all agree, and :attr:`Replay.differences` lists the ones that do not.
+all agree, and :attr:`Replay.differences` lists the ones that do not. The episode is the same
+pure function of its seeds only on the same kind of CPU (:mod:`simbench.runtime.machine`):
+:attr:`Replay.machine` says when the run was recorded on another.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 from simbench.api.records import AttemptRecord
 from simbench.evaluation.gate import sealed_run
 from simbench.evaluation.tables import read_attempts
+from simbench.runtime.machine import float_difference
 from simbench.runtime.probe import worker_detector
 from simbench.runtime.run import config_from_manifest, load_manifest
 
@@ -33,6 +36,7 @@ class Replay:
     recorded: tuple[tuple[int, str, str], ...]  # (attempt, outcome, object) as stored
     replayed: tuple[tuple[int, str, str], ...]
     video: Path | None
+    machine: str = ""  # why the recording machine may compute other floats ("" when nothing says so)
 
     @property
     def identical(self) -> bool:
@@ -91,4 +95,4 @@ def replay_episode(run_dir: Path, track: str, scene: int, trial: int, video: Pat
         close = getattr(detector, "close", None)
         if callable(close):
             close()
-    return Replay(recorded, tuple(_key(a) for a in attempts), written)
+    return Replay(recorded, tuple(_key(a) for a in attempts), written, float_difference(manifest.get("machine")))

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import platform
 import subprocess
 import sys
 import time
@@ -38,6 +36,7 @@ from simbench.evaluation.report import PRIVILEGED_LABEL, SEALED_LABEL, render_re
 from simbench.evaluation.tables import attempts_frame, episodes_frame, write_parquet
 from simbench.files import atomic_path, atomic_write
 from simbench.harness.thumbnail import thumbnail_path
+from simbench.runtime.machine import machine_info
 from simbench.runtime.probe import DetectorInfo, describe_detector, worker_detector
 from simbench.runtime.progress import PlainProgress, Progress
 from simbench.runtime.scheduler import RunCallbacks, RunStats, run_episodes
@@ -228,7 +227,7 @@ def _manifest(cfg: RunConfig, info: dict[str, Any], suite_source: str) -> dict[s
         "versions": _versions(),
         "assets": _asset_digests(cfg),
         "git_revision": _git_revision(),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
+        "machine": machine_info(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "sessions": [],
     }

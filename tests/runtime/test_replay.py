@@ -3,6 +3,7 @@ a record that does not match is reported; `--video failures` keeps only failed e
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -44,6 +45,13 @@ def test_a_record_that_does_not_match_is_reported_with_exit_1(tmp_path: Path,
     assert main(["replay", str(tampered), "--track", track, "--scene", str(scene), "--trial", str(trial)]) == 1
     out = capsys.readouterr().out
     assert "differs from the recorded episode: attempt 1: recorded " in out and out.count("\n") == 1
+    # Recorded on a CPU with other SIMD kernels: the replay says that this alone can explain it.
+    manifest = json.loads((tampered / "manifest.json").read_text())
+    manifest["machine"] = {**manifest["machine"], "simd": ["X86_V2"]}
+    (tampered / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["replay", str(tampered), "--track", track, "--scene", str(scene), "--trial", str(trial)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2 and out[1].startswith("the run was recorded on another SIMD targets (X86_V2; ")
 
 
 def test_replay_films_one_attempt(tmp_path: Path) -> None:
