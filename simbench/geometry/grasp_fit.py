@@ -131,9 +131,14 @@ def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: F
              widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """Steps 1 and 3 at fixed depths: (moved poses, widths, free), once per distinct grasp."""
     first, inverse = _distinct(poses, depths, widths)
-    if len(first) < len(poses):
-        p, w, ok = _measure(poses[first], depths[first], widths[first], cloud, tree, table_z, cfg, widen)
-        return p[inverse], w[inverse], ok[inverse]
+    p, w, ok = _measure_distinct(poses[first], depths[first], widths[first], cloud, tree, table_z, cfg, widen)
+    return p[inverse], w[inverse], ok[inverse]
+
+
+def _measure_distinct(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
+                      tree: cKDTree, table_z: float | None, cfg: FitConfig,
+                      widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """:func:`_measure` of grasps that are all distinct."""
     poses, widths = poses.copy(), widths.copy()
     g = cfg.geometry
     if cfg.measure_width:

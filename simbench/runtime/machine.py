@@ -2,10 +2,11 @@
 
 An episode is a pure function of its seeds *on one machine*: any number of workers, either
 backend, and every rerun give the same tables bit for bit. Across CPU models they do not.
-numpy's SIMD loops, OpenBLAS and torch choose their kernels at run time from the CPU's
-instruction set (AVX2, AVX-512, …), and different kernels round differently in the last
-bits. A cluttered, contact-rich episode amplifies those bits: the same code on two CPUs
-agrees for the first few attempts of an episode and then plays it differently. The statistics
+OpenBLAS chooses its kernels at run time from the CPU's instruction set (AVX2, AVX-512, …),
+and different kernels round differently in the last bits; the physics' own floats part too
+(settled scenes ~1e-10 m apart before the first grasp; `results/table4/antipodal-7x50-cpu2/`).
+A cluttered, contact-rich episode amplifies those bits: the same code on two CPUs agrees for
+the first few attempts of an episode and then plays it differently. The statistics
 agree: the table4 7 × 50 `antipodal` run of one code on two CPUs differs by −0.5 [−2.1, +1.1]
 points of glass success and −0.1 [−0.8, +0.5] of general success over 700 paired episodes
 (`results/table4/cross_cpu_antipodal_7x50.md`). So compare runs from different machines with
