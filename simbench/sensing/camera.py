@@ -18,7 +18,9 @@ The depth and segmentation passes of ``mujoco.Renderer`` turn on segmentation re
 (``mjRND_SEGMENT``), which draws every geom opaque with its id colour and writes depth, so
 ``Renderer``'s depth is the first-surface depth including glass. We use that for
 ``depth`` and hide geom group 2 (transparent visuals, docs/ARCHITECTURE.md) for
-``depth_background``.
+``depth_background``. Depth and segmentation come from that one pass: its depth buffer is
+read through ``Renderer``'s depth conversion and its colour buffer holds each geom's id colour
+``segid + 1 = r + 256 g + 65536 b`` (0: nothing drawn).
 """
 from __future__ import annotations
 
@@ -142,7 +144,7 @@ class RGBDCamera:
     ``geom_object``: (ngeom,) int, object index of each geom or −1 (``SceneInfo.geom_object``).
     ``object_kinds`` is optional and only kept for callers (``self.object_kinds``).
     ``shadows`` toggles shadow mapping in the colour pass (depth and segmentation never use it).
-    Passes per frame: colour, depth, segmentation (one scene update, groups 0–2) and
+    Passes per frame: colour and depth + segmentation (one scene update, groups 0–2) and
     background depth (groups 0–1; skipped and copied from ``depth`` when the model has no
     group-2 geoms). Use as a context manager or call :meth:`close`.
     """
@@ -206,18 +208,34 @@ class RGBDCamera:
         depth[~(depth < 0.99 * self._far)] = 0.0  # background (far plane) -> invalid
         return depth
 
+    def _segmentation(self) -> NDArray[np.int32]:
+        """Object index per pixel from the id colours left in the buffer by :meth:`_depth`.
+
+        ``Renderer``'s depth pass draws with ``mjRND_SEGMENT | mjRND_IDCOLOR``, the same flags
+        as its segmentation pass, so its colour buffer is the segmentation image: reading it
+        saves a second draw of the scene.
+        """
+        r = self._renderer
+        rgb = np.empty((r.height, r.width, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(rgb, None, r._rect, r._mjr_context)
+        rgb = rgb[::-1]  # OpenGL rows run bottom-up; Renderer flips its images the same way
+        segid = (rgb[..., 0].astype(np.int32) | (rgb[..., 1].astype(np.int32) << 8)
+                 | (rgb[..., 2].astype(np.int32) << 16))
+        scene = r.scene
+        lut = np.full(scene.ngeom + 1, -1, dtype=np.int32)  # id colour -> object index
+        geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
+        for g in scene.geoms[: scene.ngeom]:
+            if g.segid >= 0 and g.objtype == geom_type:
+                lut[g.segid + 1] = self._geom_object[g.objid]
+        return lut[segid]
+
     def render(self, data: mujoco.MjData) -> RGBDFrame:
         """Render the clean frame for the current ``data`` (kinematics must be current)."""
         r = self._renderer
         r.update_scene(data, self.cam_id, self._opt_all)
         rgb = r.render()
         depth = self._depth()
-        r.enable_segmentation_rendering()
-        ids = r.render()
-        r.disable_segmentation_rendering()
-        is_geom = ids[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
-        geom = np.where(is_geom, ids[..., 0], -1)
-        seg = self._geom_object[geom].astype(np.int32)
+        seg = self._segmentation()
         if self._has_transparent:
             r.update_scene(data, self.cam_id, self._opt_bg)
             background = self._depth()

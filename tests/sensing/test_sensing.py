@@ -164,6 +164,22 @@ def test_segmentation_labels_objects_and_skips_collision_geoms(scene):
     assert seg[v, u] == -1 and frame.depth[v, u] == pytest.approx(CAM_POS[2], abs=1e-4)
 
 
+def test_segmentation_read_with_the_depth_equals_renderers_own_segmentation_pass(scene):
+    """The depth pass's id colours decode to exactly what a separate segmentation draw gives."""
+    model, data, cam, frame = scene
+    r = mujoco.Renderer(model, height=H, width=W)
+    try:
+        r.update_scene(data, cam.cam_id, cam._opt_all)
+        r.enable_segmentation_rendering()
+        ids = r.render()
+    finally:
+        r.close()
+    lut = np.append(np.asarray(cam._geom_object[:-1]), np.int32(-1))
+    geom = np.where(ids[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), ids[..., 0], -1)
+    assert np.array_equal(frame.segmentation, lut[geom])
+    assert not np.array_equal(frame.segmentation, frame.segmentation[::-1])  # the flip matters
+
+
 def test_rgb_and_nothing_hit_is_invalid_depth():
     model, data, geom_object = build_scene()
     with RGBDCamera(model, geom_object, camera="side", width=64, height=48) as cam:
