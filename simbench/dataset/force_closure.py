@@ -130,18 +130,28 @@ def min_clear_width(p: LineProfile, candidates: FloatArray, thickness: float) ->
     """(N,) smallest candidate width whose fingers start clear and enclose a crossing; NaN if none.
 
     Clear: on every closing line, neither finger slab ``|y| ∈ [w/2, w/2 + thickness]`` holds
-    a crossing or lies inside the solid; enclosed: some crossing has ``|y| < w/2``.
+    a crossing or lies inside the solid (more entries, ``n_y < 0``, than exits, ``n_y > 0``,
+    among the crossings below it); enclosed: some crossing has ``|y| < w/2``. The few
+    crossings of a line are visited one at a time, so every test is an (N, L, K) array.
     """
     w = np.sort(np.asarray(candidates, dtype=np.float64))
     h = w / 2                                                            # (K,)
-    y, ny = p.y[..., None], p.n[..., 1][..., None]                       # (N, L, H, 1)
+    nearest = np.where(p.mask, np.min(np.abs(p.y), axis=2, initial=np.inf, where=~np.isnan(p.y)),
+                       np.inf).min(axis=1, initial=np.inf)                # (N,) nearest |y|
+    ok = nearest[:, None] < h                                            # (N, K) enclosed
+    ny = p.n[..., 1]
+    step = ((ny < 0).astype(np.int8) - (ny > 0))[..., None]              # (N, L, H, 1): +1 in, -1 out
     m = p.mask[..., None]                                                # (N, L, 1)
-    ok = np.any((np.abs(y) < h) & m[..., None, :], axis=(1, 2))          # (N, K) enclosed
+    shape = p.y.shape[:2] + (len(w),)
     for lo, hi in ((h, h + thickness), (-h - thickness, -h)):
-        crossing = np.any((y >= lo) & (y <= hi), axis=2)                 # (N, L, K)
-        below = y < lo
-        inside = np.sum(below & (ny < 0), 2) > np.sum(below & (ny > 0), 2)
-        ok &= ~np.any((crossing | inside) & m, axis=1)
+        crossing = np.zeros(shape, bool)                                 # (N, L, K)
+        net = np.zeros(shape, np.int8)                                   # entries - exits below lo
+        for j in range(p.y.shape[2]):
+            yj = p.y[:, :, j, None]
+            below = yj < lo
+            crossing |= (yj <= hi) & ~below                              # NaN: neither
+            net += below * step[:, :, j]
+        ok &= ~np.any((crossing | (net > 0)) & m, axis=1)
     first = np.argmax(ok, axis=1)
     return np.where(ok.any(1), w[first], np.nan)
 

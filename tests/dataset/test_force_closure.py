@@ -68,6 +68,39 @@ def test_finger_inside_object_is_invalid_and_width_search_clears_it():
     assert contacts(prof, w, FT).span[0] == pytest.approx(0.04)
 
 
+def _min_clear_width_by_definition(prof, candidates, thickness):
+    """Each grasp, width and line tested one at a time, straight from the docstring."""
+    out = np.full(len(prof.y), np.nan)
+    for i in range(len(prof.y)):
+        for w in np.sort(candidates):
+            h, lines = w / 2, np.flatnonzero(prof.mask[i])
+            ys = [prof.y[i, j][np.isfinite(prof.y[i, j])] for j in lines]
+            ns = [prof.n[i, j, :len(y), 1] for j, y in zip(lines, ys)]
+            enclosed = any(np.any(np.abs(y) < h) for y in ys)
+            clear = all(not np.any((y >= lo) & (y <= hi))
+                        and np.sum((y < lo) & (n < 0)) <= np.sum((y < lo) & (n > 0))
+                        for y, n in zip(ys, ns) for lo, hi in ((h, h + thickness), (-h - thickness, -h)))
+            if enclosed and clear:
+                out[i] = w
+                break
+    return out
+
+
+def test_width_search_matches_its_definition_on_a_cluttered_profile():
+    """Grasps of every rotation at points around two boxes, one inside the other's reach."""
+    a, b = _box((0.04, 0.06, 0.08)), _box((0.02, 0.02, 0.05))
+    v = np.concatenate([a.vertices, b.vertices + [0.045, 0.0, 0.0]])
+    mesh = prepare_mesh(v, np.concatenate([a.faces, b.faces + len(a.vertices)]))
+    rng = np.random.default_rng(3)
+    R = np.stack([_frame([0, 0, -1], [np.cos(t), np.sin(t), 0]) for t in np.linspace(0, np.pi, 7)])
+    n = 120
+    t = np.column_stack([rng.uniform(-0.03, 0.07, n), rng.uniform(-0.04, 0.04, n), rng.uniform(0.04, 0.1, n)])
+    prof = line_profile(mesh, R, t, np.full(n, 0.03), PAD, group=rng.integers(0, len(R), n))
+    widths = min_clear_width(prof, LABEL_WIDTHS, FT)
+    assert np.array_equal(widths, _min_clear_width_by_definition(prof, LABEL_WIDTHS, FT), equal_nan=True)
+    assert 10 < np.isfinite(widths).sum() < n                    # both outcomes occur
+
+
 def test_sphere_chord_needs_more_friction_off_centre():
     s = trimesh.creation.icosphere(subdivisions=4, radius=0.03)
     mesh = prepare_mesh(s.vertices, s.faces)
