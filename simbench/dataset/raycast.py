@@ -115,15 +115,23 @@ def _cast_chunk(mesh: PreparedMesh, R: FloatArray, gs: NDArray[np.int64], lg: ND
     line = np.repeat(np.arange(len(lq)), m)
     t = tid[np.repeat(start, m) + np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m)]
     # Edge functions w_e = A_e·pz + B_e·px + C_e of edges (1,2), (2,0), (0,1), precomputed.
+    # Edge by edge: a pair whose first two values already differ in sign is dropped before
+    # the third is computed (most candidate pairs miss their triangle).
     a_i, a_j = (1, 2, 0), (2, 0, 1)
     A = tx[:, a_j] - tx[:, a_i]
     B = -(tz[:, a_j] - tz[:, a_i])
-    ABC = np.concatenate([A, B, -A * tz[:, a_i] - B * tx[:, a_i]], axis=1)   # (GF, 9)
-    px, pz = lq[line, 0:1], lq[line, 2:3]
-    abc = ABC[t]
-    w = abc[:, 0:3] * pz + abc[:, 3:6] * px + abc[:, 6:9]     # (P, 3)
+    C = -A * tz[:, a_i] - B * tx[:, a_i]
+    A, B, C = (np.ascontiguousarray(M.T) for M in (A, B, C))             # (3, GF) each
     eps = 1e-15
-    hit = np.all(w >= -eps, axis=1) | np.all(w <= eps, axis=1)
+    px, pz = lq[line, 0], lq[line, 2]
+    w0 = A[0, t] * pz + B[0, t] * px + C[0, t]
+    w1 = A[1, t] * pz + B[1, t] * px + C[1, t]
+    up, down = (w0 >= -eps) & (w1 >= -eps), (w0 <= eps) & (w1 <= eps)
+    two = np.flatnonzero(up | down)
+    t, line, px, pz, w0, w1 = t[two], line[two], px[two], pz[two], w0[two], w1[two]
+    w2 = A[2, t] * pz + B[2, t] * px + C[2, t]
+    w = np.stack([w0, w1, w2], axis=1)                                 # (P, 3)
+    hit = (up[two] & (w2 >= -eps)) | (down[two] & (w2 <= eps))
     tot = w.sum(1)
     hit &= np.abs(tot) > 1e-14
     w, tot, t, line = w[hit], tot[hit], t[hit], line[hit]

@@ -121,6 +121,32 @@ def test_line_hits_are_sorted_crossings_with_outward_normals():
     assert np.all(np.isnan(y[1]))                               # above the box: no crossing
 
 
+def test_line_hits_match_moller_trumbore_on_random_lines():
+    """Random lines of three directions through a cylinder: the crossings of a per-triangle test."""
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.08, sections=24)
+    mesh = prepare_mesh(cyl.vertices, cyl.faces)
+    rng = np.random.default_rng(7)
+    R = np.stack([_frame(a, c) for a, c in (([0, 0, -1], [1, 0, 0]), ([1, 0, -1], [0, 1, 0]),
+                                            ([0.3, 1, 0.2], [1, -0.3, 0]))])
+    group = rng.integers(0, 3, 300)
+    pts = rng.uniform(-0.045, 0.045, (300, 3))
+    y, _ = parallel_line_hits(mesh, R, group, pts)
+    a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    e1, e2 = b - a, c - a
+    for i in range(len(pts)):                                   # Moller-Trumbore, one line at a time
+        d = R[group[i]][:, 1]
+        pv = np.cross(d, e2)
+        det = np.einsum("fj,fj->f", e1, pv)
+        tv = pts[i] - a
+        q = np.cross(tv, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u, v = np.einsum("fj,fj->f", tv, pv) / det, q @ d / det
+            s = np.einsum("fj,fj->f", e2, q) / det
+            hit = (np.abs(det) > 1e-14) & (u >= 0) & (v >= 0) & (u + v <= 1)
+        assert y[i][np.isfinite(y[i])] == pytest.approx(np.sort(s[hit]), abs=1e-9)
+    assert 50 < np.isfinite(y[:, 0]).sum() < 300                # lines that miss and lines that hit
+
+
 def test_inward_wound_mesh_is_reoriented():
     b = trimesh.creation.box([0.04, 0.04, 0.04])
     m = prepare_mesh(b.vertices, b.faces[:, ::-1])
