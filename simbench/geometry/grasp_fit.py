@@ -25,7 +25,11 @@ closes its pads *symmetrically* about the centre, over the pad span
    whose swept fingers cross pixels without depth, more than ``blind_share`` of their volume
    (:func:`~simbench.geometry.depth_holes.finger_blind_share`), has its ``score_factor``
    multiplied by ``blind_score``: a finger there may land on glass that neither the filled
-   cloud nor step 3 knows of (``results/blind/``).
+   cloud nor step 3 knows of (``results/blind/``);
+6. **steep approach** — with ``steep_score < 1``, a free grasp whose approach is tilted more
+   than ``steep_deg`` from straight down (``−x·ẑ < cos steep_deg``) has its ``score_factor``
+   multiplied by ``steep_score``: a steep approach sweeps the fingers sideways through the
+   clutter around the object (``results/locnet/``).
 
 ``widen`` lets a detector add its own width rule after step 1 (GA-Grasp's margin near
 depth holes). Pure numpy/scipy; world frame throughout.
@@ -71,6 +75,8 @@ class FitConfig:
     outline_above: float = 0.02  # step 4's slab reaches this far above the pads (m)
     blind_score: float = 1.0     # step 5's score factor; 1 turns it off
     blind_share: float = 0.0     # step 5 applies above this share of the fingers' sweep
+    steep_score: float = 1.0     # step 6's score factor; 1 turns it off
+    steep_deg: float = 35.0      # step 6 applies to approaches tilted more than this
     geometry: GripperGeometry = DEFAULT_GEOMETRY
 
     def __post_init__(self) -> None:
@@ -83,6 +89,9 @@ class FitConfig:
         if not 0 <= self.blind_score <= 1 or not 0 <= self.blind_share < 1:
             raise ValueError("need 0 <= blind_score <= 1 and 0 <= blind_share < 1, got "
                              f"{self.blind_score}, {self.blind_share}")
+        if not 0 <= self.steep_score <= 1 or not 0 <= self.steep_deg <= 180:
+            raise ValueError("need 0 <= steep_score <= 1 and 0 <= steep_deg <= 180, got "
+                             f"{self.steep_score}, {self.steep_deg}")
 
 
 @dataclass(frozen=True)
@@ -201,6 +210,9 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
         share = finger_blind_share(view.valid, view.K, view.world_T_cam, poses[i], widths[i], depths[i],
                                    geometry=cfg.geometry)
         factor[i[share > cfg.blind_share]] *= cfg.blind_score
+    if cfg.steep_score < 1:
+        steep = -poses[:, 2, 0] < np.cos(np.radians(cfg.steep_deg))    # approach x vs world -z
+        factor[free & steep] *= cfg.steep_score
     return FittedGrasps(poses, depths, widths, free, factor)
 
 
@@ -212,7 +224,7 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
     The cloud is the valid depth pixels back-projected (every k-th, at most ``max_points``)
     into the world with ``world_T_cam``; the table height is estimated from it. Returns the
     free grasps in their input order, camera frame, with the fitted centres, widths and depths,
-    and their scores times the factor of steps 4 and 5.
+    and their scores times the factor of steps 4–6.
     """
     if len(grasps) == 0:
         return grasps

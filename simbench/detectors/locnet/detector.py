@@ -62,6 +62,8 @@ class LocNetDetectorConfig:
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
     oblique_score: float = option(0.5, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
     blind_score: float = option(1.0, "with fit: score factor of grasps whose swept fingers cross pixels without depth (1: off)")
+    steep_score: float = option(1.0, "with fit: score factor of grasps approaching more than steep_deg from straight down (1: off)")
+    steep_deg: float = option(35.0, "with fit: the tilt from straight down above which steep_score applies (deg)")
 
 
 @register("locnet")
@@ -77,7 +79,8 @@ class LocNetDetector(Detector):
         self.params = cfg.search
         self.threads = cfg.threads
         self.fit = FitConfig(width_margin=cfg.width_margin, recentre=True, deepen_to=cfg.deepen_to,
-                             oblique_score=cfg.oblique_score, blind_score=cfg.blind_score) if cfg.fit else None
+                             oblique_score=cfg.oblique_score, blind_score=cfg.blind_score,
+                             steep_score=cfg.steep_score, steep_deg=cfg.steep_deg) if cfg.fit else None
 
     def detect(self, obs: Observation) -> GraspSet:
         cfg = self.model.config
