@@ -105,6 +105,31 @@ def test_blind_fingers_demote_only_with_a_view_and_a_factor() -> None:
         FitConfig(blind_score=1.5)
 
 
+def _tilted(pose: np.ndarray, deg: float) -> np.ndarray:
+    """``pose`` turned about its closing axis (world x) by ``deg``, centre kept."""
+    a = np.radians(deg)
+    turn = np.array([[1.0, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    out = pose.copy()
+    out[:3, :3] = turn @ pose[:3, :3]
+    return out
+
+
+def test_steep_approaches_are_demoted_past_the_tilt_limit_only() -> None:
+    # Three free grasps on separate boxes, tilted 0, 30 and 40 degrees from straight down.
+    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
+    cloud = np.vstack([box + [dx, 0, 0] for dx in (0.0, 0.2, 0.4)] + [_table(0.6)])
+    poses = np.stack([_tilted(_topdown(dx, 0.0, 0.05), deg) for dx, deg in ((0.0, 0), (0.2, 30), (0.4, 40))])
+    args = (poses, [0.02] * 3, [0.085] * 3, cloud, TABLE)
+    on = fit_grasps(*args, FitConfig(steep_score=0.5, steep_deg=35.0))
+    assert on.free.all()
+    np.testing.assert_array_equal(on.score_factor, [1.0, 1.0, 0.5])
+    np.testing.assert_array_equal(fit_grasps(*args, FitConfig(steep_score=0.5, steep_deg=25.0)).score_factor,
+                                  [1.0, 0.5, 0.5])
+    np.testing.assert_array_equal(fit_grasps(*args, FitConfig()).score_factor, [1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="steep_score"):
+        FitConfig(steep_score=-0.1)
+
+
 def test_fit_graspset_keeps_order_and_camera_frame() -> None:
     # Camera 0.5 m above the table looking down; a grasp on a box and one on bare table.
     world_T_cam = np.eye(4)
