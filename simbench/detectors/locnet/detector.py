@@ -62,7 +62,7 @@ class LocNetDetectorConfig:
     width_margin: float = option(0.02, "with fit: added to a measured width (m)")
     oblique_score: float = option(0.5, "with fit: score factor of grasps meeting the outline outside the friction cone (1: off)")
     blind_score: float = option(1.0, "with fit: score factor of grasps whose swept fingers cross pixels without depth (1: off)")
-    steep_score: float = option(1.0, "with fit: score factor of grasps approaching more than steep_deg from straight down (1: off)")
+    steep_score: float = option(0.5, "with fit: score factor of grasps approaching more than steep_deg from straight down (1: off; results/locnet/)")
     steep_deg: float = option(35.0, "with fit: the tilt from straight down above which steep_score applies (deg)")
 
 
