@@ -217,9 +217,9 @@ class RGBDCamera:
         """
         r = self._renderer
         rgb = np.empty((r.height, r.width, 3), dtype=np.uint8)
-        # Renderer keeps its viewport and GL context private (the same two attributes in every
-        # mujoco 3.x and 4.x); tests/sensing/test_sensing.py checks this read against
-        # Renderer's own segmentation pass, so a change there fails loudly.
+        # Renderer keeps its viewport and GL context in private attributes;
+        # tests/sensing/test_sensing.py checks this read against Renderer's own segmentation
+        # pass, so a mujoco release that renames them fails that test.
         mujoco.mjr_readPixels(rgb, None, r._rect, r._mjr_context)
         rgb = rgb[::-1]  # OpenGL rows run bottom-up; Renderer flips its images the same way
         segid = (rgb[..., 0].astype(np.int32) | (rgb[..., 1].astype(np.int32) << 8)
