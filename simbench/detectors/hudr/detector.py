@@ -56,6 +56,7 @@ class HUDRConfig:
     voxel: float = option(0.003, "voxel size of an instance's cloud before clustering (m)")
     min_cluster: int = option(30, "fewest points of a cluster that is planned on")
     top_k: int = option(50, "grasps returned, best first")
+    glass_max_tilt_deg: float = option(45.0, "most tilt from the table normal of a glass instance's top plane (deg; opaque: 45)")
     seed: int = option(0, "RANSAC seed until the first reset")
     segmenter: SegmenterConfig = option(SegmenterConfig(), "the classical instance segmenter")
     geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
@@ -98,6 +99,7 @@ class HUDRDetector(Detector):
         self.voxel = voxel
         self.min_cluster = min_cluster
         self.top_k = top_k
+        self.glass_max_tilt_deg = cfg.glass_max_tilt_deg
         self.segmenter = segmenter
         self.geometry = geometry
         self.last_segmentation: Segmentation | None = None
@@ -130,7 +132,8 @@ class HUDRDetector(Detector):
             clusters = self._clusters(seg.points[mine])
             st.clusters[i] = len(clusters)
             for cluster in clusters:
-                plane = top_plane(cluster, up, self._rng)
+                plane = top_plane(cluster, up, self._rng,
+                                  max_tilt_deg=self.glass_max_tilt_deg if seg.glass[i] else 45.0)
                 if plane is None:
                     continue
                 st.planes[i] += 1
