@@ -106,43 +106,20 @@ def line_profile(mesh: PreparedMesh, R: FloatArray, t: FloatArray, depths: Float
                        nn[:, :used].reshape(n, L, used, 3))
 
 
-def _inside(y: FloatArray, ny: FloatArray, at: FloatArray) -> NDArray[np.bool_]:
-    """(N, L) whether ``at`` (N,) lies inside the solid on each line (crossings counted)."""
-    below = y < at[:, None, None]                                        # NaN -> False
-    enter = np.sum(below & (ny < 0), -1)
-    leave = np.sum(below & (ny > 0), -1)
-    return enter - leave > 0
+def _slabs_clear(p: LineProfile, h: FloatArray, thickness: float) -> NDArray[np.bool_]:
+    """(N, K) both finger slabs ``|y| ∈ [h, h + thickness]`` free of solid on every line.
 
-
-def _finger_clear(p: LineProfile, widths: FloatArray, thickness: float) -> NDArray[np.bool_]:
-    """(N,) both finger slabs ``|y| ∈ [w/2, w/2 + thickness]`` free of solid on every line."""
-    y, ny = p.y, p.n[..., 1]
-    h = widths / 2
-    ok = np.ones(len(widths), dtype=bool)
-    for lo, hi in ((h, h + thickness), (-h - thickness, -h)):
-        crossing = np.any((y >= lo[:, None, None]) & (y <= hi[:, None, None]), -1)
-        solid = crossing | _inside(y, ny, lo)
-        ok &= ~np.any(solid & p.mask, -1)
-    return ok
-
-
-def min_clear_width(p: LineProfile, candidates: FloatArray, thickness: float) -> FloatArray:
-    """(N,) smallest candidate width whose fingers start clear and enclose a crossing; NaN if none.
-
-    Clear: on every closing line, neither finger slab ``|y| ∈ [w/2, w/2 + thickness]`` holds
-    a crossing or lies inside the solid (more entries, ``n_y < 0``, than exits, ``n_y > 0``,
-    among the crossings below it); enclosed: some crossing has ``|y| < w/2``. The few
-    crossings of a line are visited one at a time, so every test is an (N, L, K) array.
+    ``h`` (N or 1, K): half-widths per grasp or shared. A slab is not free when it holds a
+    crossing or lies inside the solid: more entries (``n_y < 0``) than exits (``n_y > 0``)
+    among the crossings below it. The few crossings of a line are visited one at a time, so
+    every test is an (N, L, K) array.
     """
-    w = np.sort(np.asarray(candidates, dtype=np.float64))
-    h = w / 2                                                            # (K,)
-    nearest = np.where(p.mask, np.min(np.abs(p.y), axis=2, initial=np.inf, where=~np.isnan(p.y)),
-                       np.inf).min(axis=1, initial=np.inf)                # (N,) nearest |y|
-    ok = nearest[:, None] < h                                            # (N, K) enclosed
+    h = h[:, None, :]                                                    # (N or 1, 1, K)
     ny = p.n[..., 1]
     step = ((ny < 0).astype(np.int8) - (ny > 0))[..., None]              # (N, L, H, 1): +1 in, -1 out
     m = p.mask[..., None]                                                # (N, L, 1)
-    shape = p.y.shape[:2] + (len(w),)
+    shape = p.y.shape[:2] + (h.shape[-1],)
+    ok = np.ones((p.y.shape[0], h.shape[-1]), dtype=bool)
     for lo, hi in ((h, h + thickness), (-h - thickness, -h)):
         crossing = np.zeros(shape, bool)                                 # (N, L, K)
         net = np.zeros(shape, np.int8)                                   # entries - exits below lo
@@ -152,6 +129,24 @@ def min_clear_width(p: LineProfile, candidates: FloatArray, thickness: float) ->
             crossing |= (yj <= hi) & ~below                              # NaN: neither
             net += below * step[:, :, j]
         ok &= ~np.any((crossing | (net > 0)) & m, axis=1)
+    return ok
+
+
+def _finger_clear(p: LineProfile, widths: FloatArray, thickness: float) -> NDArray[np.bool_]:
+    """(N,) both finger slabs ``|y| ∈ [w/2, w/2 + thickness]`` free of solid on every line."""
+    return _slabs_clear(p, (np.asarray(widths, dtype=np.float64) / 2)[:, None], thickness)[:, 0]
+
+
+def min_clear_width(p: LineProfile, candidates: FloatArray, thickness: float) -> FloatArray:
+    """(N,) smallest candidate width whose fingers start clear and enclose a crossing; NaN if none.
+
+    Clear: :func:`_slabs_clear` at ``h = w/2``; enclosed: some crossing has ``|y| < w/2``.
+    """
+    w = np.sort(np.asarray(candidates, dtype=np.float64))
+    h = w / 2                                                            # (K,)
+    nearest = np.where(p.mask, np.min(np.abs(p.y), axis=2, initial=np.inf, where=~np.isnan(p.y)),
+                       np.inf).min(axis=1, initial=np.inf)                # (N,) nearest |y|
+    ok = (nearest[:, None] < h) & _slabs_clear(p, h[None], thickness)     # (N, K)
     first = np.argmax(ok, axis=1)
     return np.where(ok.any(1), w[first], np.nan)
 
