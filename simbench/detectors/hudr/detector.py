@@ -35,7 +35,7 @@ from simbench.api.grasps import GraspSet
 from simbench.api.registry import register
 from simbench.detectors.hudr.candidates import Candidates, plane_candidates
 from simbench.detectors.hudr.glass import glass_columns
-from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
+from simbench.detectors.hudr.grasp_from_plane import MAX_TILT_DEG, corner_grasp, plane_rectangle, top_plane
 from simbench.detectors.hudr.planes import consistent_cluster, dbscan
 from simbench.detectors.hudr.segmentation import Segmentation, SegmenterConfig, segment
 from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
@@ -133,7 +133,7 @@ class HUDRDetector(Detector):
             st.clusters[i] = len(clusters)
             for cluster in clusters:
                 plane = top_plane(cluster, up, self._rng,
-                                  max_tilt_deg=self.glass_max_tilt_deg if seg.glass[i] else 45.0)
+                                  max_tilt_deg=self.glass_max_tilt_deg if seg.glass[i] else MAX_TILT_DEG)
                 if plane is None:
                     continue
                 st.planes[i] += 1

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from simbench.detectors.hudr.planes import RANSAC_T, Plane, ransac_plane
 
-__all__ = ["PlaneGrasp", "corner_grasp", "plane_rectangle", "top_plane"]
+__all__ = ["MAX_TILT_DEG", "PlaneGrasp", "corner_grasp", "plane_rectangle", "top_plane"]
 
 FloatArray = NDArray[np.float64]
 
@@ -93,8 +93,11 @@ def corner_grasp(corners: FloatArray, away: FloatArray) -> PlaneGrasp:
                       width=float(np.linalg.norm(a - c)), long_side=float(np.linalg.norm(b - a)))
 
 
+MAX_TILT_DEG = 45.0  # top-plane hypotheses tilted more than this from the table normal are dropped (ours)
+
+
 def top_plane(points: FloatArray, up: FloatArray, rng: np.random.Generator,
-              max_tilt_deg: float = 45.0, min_inliers: int = 15,
+              max_tilt_deg: float = MAX_TILT_DEG, min_inliers: int = 15,
               band: float = 0.02) -> Plane | None:
     """The object's top plane: RANSAC (n = 3, k = 1000, t = 3 mm) facing ``up``.
 
