@@ -40,15 +40,23 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
     return offs, ph, counts
 
 
+# Pairs per block of _inside_rows: 2¹⁶ float64 columns (512 kB) stay in a core's L2 cache.
+_BLOCK = 1 << 16
+
 # Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
 MAX_PIECE = 0.06
+# box_points lists every point of its boxes, and a point near several pieces is listed once
+# per piece: pieces twice the thinnest side list fewer pairs in all. On GA-Grasp's general
+# table4 frames its detect() took 0.72 s of CPU per frame at scale 1, 0.65 s at 1.5–4.
+_LIST_SCALE = 2.0
 
 
-def _layout(hmax: FloatArray, max_piece: float) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
-    """:func:`_pieces` about as big as the box's thinnest side, at most ``max_piece``: their
-    bounding spheres stay close to the box, so nearby surfaces (the target 1 cm beside a
-    finger) fall outside them and cost nothing."""
-    return _pieces(hmax, min(max_piece, 2.0 * float(hmax.min())) * 1.0001)
+def _layout(hmax: FloatArray, max_piece: float, scale: float = 1.0
+            ) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
+    """:func:`_pieces` about ``scale`` times as big as the box's thinnest side, at most
+    ``max_piece``: at ``scale`` 1 their bounding spheres stay close to the box, so nearby
+    surfaces (the target 1 cm beside a finger) fall outside them and cost nothing."""
+    return _pieces(hmax, min(max_piece, scale * 2.0 * float(hmax.min())) * 1.0001)
 
 
 def _piece_spheres(poses: FloatArray, centres: FloatArray, offs: FloatArray, ph: FloatArray
@@ -73,18 +81,27 @@ def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
     ``|Rᵀ(p − t) − c| ≤ h`` is tested one axis at a time, each coordinate computed only for
     the pairs still inside, as ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from
     gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``.
+    Pairs go through in blocks of ``_BLOCK``: each block's temporaries stay in cache.
     """
     cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
     xyz = np.ascontiguousarray(points.T)
-    rows = np.arange(len(grasp))
-    d = [xyz[j][index] - cols[3, j][grasp] for j in range(3)]
-    rel = []
-    for i in range(3):
-        g = grasp[rows]
-        r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
-        keep = np.flatnonzero(np.abs(r - centres[g, i]) <= half[g, i])
-        rows, d, rel = rows[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
-    return rows, np.stack(rel, axis=1) if len(rows) else np.zeros((0, 3))
+    c_ax, h_ax = np.ascontiguousarray(centres.T), np.ascontiguousarray(half.T)
+    out_rows, out_rel = [], []
+    for start in range(0, len(grasp), _BLOCK):
+        blk_grasp, blk_index = grasp[start:start + _BLOCK], index[start:start + _BLOCK]
+        rows = np.arange(start, start + len(blk_grasp))
+        g = blk_grasp
+        d = [xyz[j][blk_index] - cols[3, j][g] for j in range(3)]
+        rel: list[FloatArray] = []
+        for i in range(3):
+            r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
+            keep = np.flatnonzero(np.abs(r - c_ax[i][g]) <= h_ax[i][g])
+            rows, g, d, rel = rows[keep], g[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
+        out_rows.append(rows)
+        out_rel.append(np.stack(rel, axis=1))
+    if not out_rows:
+        return np.zeros(0, dtype=np.intp), np.zeros((0, 3))
+    return np.concatenate(out_rows), np.concatenate(out_rel)
 
 
 def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
@@ -169,7 +186,7 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     several pieces may appear more than once (min/max reductions do not mind: :func:`reduce_rows`).
     """
     hmax = half.max(axis=0)
-    offs, ph, grid = _layout(hmax, MAX_PIECE)
+    offs, ph, grid = _layout(hmax, MAX_PIECE, _LIST_SCALE)
     world, radius = _piece_spheres(poses, centres, offs, ph)
     npc = int(np.prod(grid))
     # Only the pieces that overlap the grasp's own box (narrower than the layout's where its

@@ -44,11 +44,11 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from simbench.api.grasps import GraspSet
+from simbench.geometry.closing_points import ClosingPoints
 from simbench.geometry.depth_holes import finger_blind_share
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     GripperGeometry,
-    closing_extent,
     collision_free,
 )
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
@@ -135,34 +135,48 @@ def _distinct(*arrays: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     return first, inverse.reshape(-1)
 
 
-def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
-             tree: cKDTree, table_z: float | None, cfg: FitConfig,
-             widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Steps 1 and 3 at fixed depths: (moved poses, widths, free), once per distinct grasp."""
+def _measure(poses: FloatArray, depths: FloatArray, widths: FloatArray, ids: NDArray[np.intp],
+             fit: _Fit) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Steps 1 and 3 at fixed depths: (moved poses, widths, free), once per distinct grasp;
+    ``ids`` index each grasp's pose in ``fit.pads``."""
     first, inverse = _distinct(poses, depths, widths)
-    p, w, ok = _measure_distinct(poses[first], depths[first], widths[first], cloud, tree, table_z, cfg, widen)
+    p, w, ok = _measure_distinct(poses[first], depths[first], widths[first], ids[first], fit)
     return p[inverse], w[inverse], ok[inverse]
 
 
-def _measure_distinct(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
-                      tree: cKDTree, table_z: float | None, cfg: FitConfig,
-                      widen: Widen | None) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+def _measure_distinct(poses: FloatArray, depths: FloatArray, widths: FloatArray, ids: NDArray[np.intp],
+                      fit: _Fit) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """:func:`_measure` of grasps that are all distinct."""
     poses, widths = poses.copy(), widths.copy()
+    cfg = fit.cfg
     g = cfg.geometry
-    if cfg.measure_width:
-        lo, hi = closing_extent(cloud, poses, depths, g, tree)
+    if fit.pads is not None:
+        lo, hi = fit.pads.extent(ids, depths)
         if cfg.recentre:
             poses[:, :3, 3] += np.where(np.isfinite(lo), 0.5 * (lo + hi), 0.0)[:, None] * poses[:, :3, 1]
             w = np.minimum(hi - lo + cfg.width_margin, g.max_opening)
         else:
             w = np.minimum(2.0 * np.maximum(-lo, hi) + cfg.width_margin, g.max_opening)
-        if widen is not None:
-            w = widen(poses, depths, w)
+        if fit.widen is not None:
+            w = fit.widen(poses, depths, w)
         widths = np.where(np.isfinite(w), w, widths)
     if not cfg.collision_check:
         return poses, widths, np.ones(len(poses), dtype=bool)
-    return poses, widths, collision_free(cloud, poses, widths, depths, table_z, geometry=g, tree=tree)
+    return poses, widths, collision_free(fit.cloud, poses, widths, depths, fit.table_z, geometry=g,
+                                         tree=fit.tree)
+
+
+@dataclass(frozen=True)
+class _Fit:
+    """What steps 1–3 read besides the grasps: the cloud, its tree, the table height, the
+    config, the detector's ``widen`` rule and the step-1 point listing (None: no width step)."""
+
+    cloud: FloatArray
+    tree: cKDTree
+    table_z: float | None
+    cfg: FitConfig
+    widen: Widen | None
+    pads: ClosingPoints | None
 
 
 def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
@@ -183,20 +197,32 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     factor = np.ones(n)
     if n == 0:
         return FittedGrasps(poses, depths, widths, free, factor)
-    tree = tree if tree is not None else cKDTree(np.asarray(cloud, dtype=np.float64).reshape(-1, 3))
+    cloud = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+    tree = tree if tree is not None else cKDTree(cloud)
     levels = np.arange(cfg.deepen_to, 0.0, -cfg.deepen_step) if cfg.deepen_to else np.zeros(0)
+    # Step 1 lists each distinct pose's points once, over every depth step 2 will try:
+    # its own depth up to the deepest level.
+    first, ids = _distinct(poses)
+    pads = None
+    if cfg.measure_width:
+        d_lo = np.full(len(first), np.inf)
+        np.minimum.at(d_lo, ids, depths)
+        d_hi = np.maximum(d_lo, levels[0]) if levels.size else d_lo.copy()
+        np.maximum.at(d_hi, ids, depths)
+        pads = ClosingPoints(cloud, tree, poses[first], d_lo, d_hi, cfg.geometry)
+    fit = _Fit(cloud, tree, table_z, cfg, widen, pads)
     todo = np.ones(n, dtype=bool)
     for level in levels:
         i = np.flatnonzero(todo & (depths < level - 1e-6))
         if i.size == 0:
             continue
         deeper = np.full(i.size, level)
-        p, w, ok = _measure(poses[i], deeper, widths[i], cloud, tree, table_z, cfg, widen)
+        p, w, ok = _measure(poses[i], deeper, widths[i], ids[i], fit)
         j = i[ok]
         poses[j], depths[j], widths[j], free[j] = p[ok], level, w[ok], True
         todo[j] = False
     i = np.flatnonzero(todo)
-    poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], cloud, tree, table_z, cfg, widen)
+    poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], ids[i], fit)
     if cfg.oblique_score < 1:
         i = np.flatnonzero(free)
         first, inverse = _distinct(poses[i], widths[i], depths[i])

@@ -4,6 +4,7 @@ import pytest
 from box_scenes import box_scene, grasp_frame_points, inside_boxes
 from scipy.spatial import cKDTree
 
+from simbench.geometry import box_query
 from simbench.geometry.box_query import _inside_rows, box_points, reduce_rows
 from simbench.geometry.gripper import collision_free
 
@@ -22,7 +23,9 @@ def test_box_points_lists_each_grasps_own_box():
     assert len(want) > 1000 and listed == want
 
 
-def test_grasp_frame_coordinates_are_the_einsum_floats():
+@pytest.mark.parametrize("block", [1 << 16, 700])
+def test_grasp_frame_coordinates_are_the_einsum_floats(block, monkeypatch):
+    monkeypatch.setattr(box_query, "_BLOCK", block)  # 700: pairs go through in several blocks
     cloud, poses, _, _ = box_scene(2, n_grasps=40)
     rng = np.random.default_rng(3)
     grasp, index = rng.integers(0, 40, 5000), rng.integers(0, len(cloud), 5000)
