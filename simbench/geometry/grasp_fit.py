@@ -200,16 +200,9 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     cloud = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
     tree = tree if tree is not None else cKDTree(cloud)
     levels = np.arange(cfg.deepen_to, 0.0, -cfg.deepen_step) if cfg.deepen_to else np.zeros(0)
-    # Step 1 lists each distinct pose's points once, over every depth step 2 will try:
-    # its own depth up to the deepest level.
+    # Step 1 lists each distinct pose's points once, however many depths step 2 tries.
     first, ids = _distinct(poses)
-    pads = None
-    if cfg.measure_width:
-        d_lo = np.full(len(first), np.inf)
-        np.minimum.at(d_lo, ids, depths)
-        d_hi = np.maximum(d_lo, levels[0]) if levels.size else d_lo.copy()
-        np.maximum.at(d_hi, ids, depths)
-        pads = ClosingPoints(cloud, tree, poses[first], d_lo, d_hi, cfg.geometry)
+    pads = ClosingPoints(cloud, tree, poses[first], cfg.geometry) if cfg.measure_width else None
     fit = _Fit(cloud, tree, table_z, cfg, widen, pads)
     todo = np.ones(n, dtype=bool)
     for level in levels:
