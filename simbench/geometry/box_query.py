@@ -40,8 +40,9 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
     return offs, ph, counts
 
 
-# Pairs per block of _inside_rows: 2¹⁶ float64 columns (512 kB) stay in a core's L2 cache.
-_BLOCK = 1 << 16
+# Pairs per block of _inside_rows: its ~20 float64 columns of 2¹⁴ (2.6 MB) stay in cache
+# (2¹⁴ was 1.5× faster than one block of 10⁶ pairs on GA-Grasp's listings).
+_BLOCK = 1 << 14
 
 # Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
 MAX_PIECE = 0.06
@@ -75,32 +76,39 @@ def _piece_spheres(poses: FloatArray, centres: FloatArray, offs: FloatArray, ph:
 
 def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray, index: NDArray[np.intp],
                  centres: FloatArray, half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
-    """The pairs ``(grasp, points[index])`` whose point lies in the grasp's box: their rows and
-    grasp-frame coordinates ``Rᵀ(p − t)`` ``(K, 3)``.
+    """The pairs ``(grasp, points[index])`` whose point lies in the grasp's box: their rows
+    (ascending) and grasp-frame coordinates ``Rᵀ(p − t)`` ``(K, 3)``.
 
-    ``|Rᵀ(p − t) − c| ≤ h`` is tested one axis at a time, each coordinate computed only for
-    the pairs still inside, as ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from
-    gathered (M,) columns: the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``.
-    Pairs go through in blocks of ``_BLOCK``: each block's temporaries stay in cache.
+    Each coordinate is ``Σ_j R[j, i]·(p − t)_j`` summed in the order j = 0, 1, 2 from gathered
+    (M,) columns, the same floats as ``einsum("nji,nj->ni", R[grasp], p − t[grasp])``, and a
+    pair is inside when ``|Rᵀ(p − t) − c| ≤ h`` on all three axes. Pairs go through in blocks
+    of ``_BLOCK``, in place, so a block's columns stay in cache.
     """
     cols = np.ascontiguousarray(poses[:, :3, :].transpose(2, 1, 0))  # cols[c, j] = poses[:, j, c]
     xyz = np.ascontiguousarray(points.T)
     c_ax, h_ax = np.ascontiguousarray(centres.T), np.ascontiguousarray(half.T)
-    out_rows, out_rel = [], []
+    out_rows, out_rel = [np.zeros(0, dtype=np.intp)], [np.zeros((0, 3))]
     for start in range(0, len(grasp), _BLOCK):
-        blk_grasp, blk_index = grasp[start:start + _BLOCK], index[start:start + _BLOCK]
-        rows = np.arange(start, start + len(blk_grasp))
-        g = blk_grasp
-        d = [xyz[j][blk_index] - cols[3, j][g] for j in range(3)]
-        rel: list[FloatArray] = []
+        g, idx = grasp[start:start + _BLOCK], index[start:start + _BLOCK]
+        d = [xyz[j].take(idx) for j in range(3)]
+        for j in range(3):
+            d[j] -= cols[3, j].take(g)
+        ok, rel = None, []
         for i in range(3):
-            r = cols[i, 0][g] * d[0] + cols[i, 1][g] * d[1] + cols[i, 2][g] * d[2]
-            keep = np.flatnonzero(np.abs(r - c_ax[i][g]) <= h_ax[i][g])
-            rows, g, d, rel = rows[keep], g[keep], [v[keep] for v in d], [v[keep] for v in rel] + [r[keep]]
-        out_rows.append(rows)
-        out_rel.append(np.stack(rel, axis=1))
-    if not out_rows:
-        return np.zeros(0, dtype=np.intp), np.zeros((0, 3))
+            r = cols[i, 0].take(g)
+            r *= d[0]
+            for j in (1, 2):
+                term = cols[i, j].take(g)
+                term *= d[j]
+                r += term
+            off = r - c_ax[i].take(g)
+            np.abs(off, out=off)
+            inside = off <= h_ax[i].take(g)
+            ok = inside if ok is None else ok & inside
+            rel.append(r)
+        keep = np.flatnonzero(ok)
+        out_rows.append(keep + start)
+        out_rel.append(np.stack([r[keep] for r in rel], axis=1))
     return np.concatenate(out_rows), np.concatenate(out_rel)
 
 
