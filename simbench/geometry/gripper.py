@@ -126,7 +126,9 @@ def box_corners_world(poses: FloatArray, centres: FloatArray, half: FloatArray) 
     """``(N, B, 8, 3)`` world corners of grasp-frame boxes ``(N, B, 3)``, poses ``(N, 4, 4)``."""
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3)
     local = centres[:, :, None, :] + signs[None, None] * half[:, :, None, :]
-    return np.einsum("nij,nbkj->nbki", poses[:, :3, :3], local) + poses[:, None, None, :3, 3]
+    n, nb = local.shape[:2]
+    R_T = poses[:, :3, :3].transpose(0, 2, 1)
+    return (local.reshape(n, nb * 8, 3) @ R_T).reshape(n, nb, 8, 3) + poses[:, None, None, :3, 3]
 
 
 def _as_inputs(points: ArrayLike, poses: ArrayLike, widths: ArrayLike,
