@@ -22,3 +22,14 @@ def test_fps_distinct_and_spread() -> None:
     assert min_pd(idx) > rand
     few = farthest_point_sampling(pts[:10], 64)
     assert few.shape == (64,) and len(torch.unique(few)) == 10
+
+
+def test_fps_follows_its_definition_step_by_step() -> None:
+    """Each pick is the point farthest from those picked so far (float32 distances, first of ties)."""
+    pts = torch.rand(500, 3, generator=torch.Generator().manual_seed(1))
+    idx = farthest_point_sampling(pts, 40, start=7).tolist()
+    assert idx[0] == 7
+    dist = torch.full((500,), float("inf"))
+    for t in range(1, 40):
+        dist = torch.minimum(dist, ((pts - pts[idx[t - 1]]) ** 2).sum(dim=1))
+        assert idx[t] == int(torch.argmax(dist))

@@ -50,7 +50,7 @@ MinkowskiEngine's generative/pruning U-Nets):
   predictions; the FPS candidates are then the *ground-truth* graspable voxels
   (teacher forcing, like GSNet's training-time graspness masking).
 
-FPS: :func:`simbench.nn.sampling.farthest_point_sampling`, pure torch, one vectorised distance
+FPS: :func:`simbench.nn.sampling.farthest_point_sampling`, one vectorised (numpy) distance
 update per selected seed.  With ``n < M`` candidates the n FPS indices are
 repeated cyclically to M (GSNet pads the same way by resampling).
 """
