@@ -8,7 +8,7 @@ grasp with the pads swapped, :func:`simbench.api.grasps.flip_about_approach`).
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +19,7 @@ __all__ = [
     "approach_directions",
     "grasp_nms",
     "grasp_rotations",
+    "lazy_grasp_nms",
     "rotation_angle",
     "to_camera_graspset",
 ]
@@ -79,20 +80,26 @@ def rotation_angle(Ra: FloatArray, Rb: FloatArray, symmetric: bool = True) -> Fl
     return ang
 
 
-def grasp_nms(R: FloatArray, t: FloatArray, scores: FloatArray, dist: float = 0.03,
-              angle_deg: float = 30.0, max_keep: int | None = None) -> NDArray[np.intp]:
-    """Greedy grasp NMS (GraspNet-1Billion: 3 cm / 30°); kept indices, best score first.
-
-    A grasp is suppressed when a better kept grasp has its centre within ``dist`` *and* its
-    rotation within ``angle_deg`` (finger-swap symmetric).
-    """
+def _greedy_nms(R: FloatArray, t: FloatArray, scores: FloatArray, dist: float, angle_deg: float,
+                max_keep: int | None, pending: NDArray[np.bool_] | None = None,
+                max_reached: int = 0) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Greedy NMS in order of ``scores`` (stable): the kept indices, and the ``pending``
+    grasps it reached unsuppressed (at most ``max_reached``; it stops there). A pending
+    grasp's score is only an upper bound: one reached is neither kept nor suppresses others."""
     order = np.argsort(-np.asarray(scores), kind="stable")
     R, t = np.asarray(R)[order], np.asarray(t)[order]
+    wait = np.zeros(len(order), dtype=bool) if pending is None else np.asarray(pending)[order]
     alive = np.ones(len(order), dtype=bool)
     keep: list[int] = []
+    reached: list[int] = []
     lim = np.deg2rad(angle_deg)
     for i in range(len(order)):
         if not alive[i]:
+            continue
+        if wait[i]:
+            reached.append(i)
+            if len(reached) >= max_reached:
+                break
             continue
         keep.append(i)
         if max_keep is not None and len(keep) >= max_keep:
@@ -104,7 +111,45 @@ def grasp_nms(R: FloatArray, t: FloatArray, scores: FloatArray, dist: float = 0.
         cand = rest[near]
         if cand.size:
             alive[cand[rotation_angle(R[i][None], R[cand]) < lim]] = False
-    return order[np.asarray(keep, dtype=np.intp)]
+    return order[np.asarray(keep, dtype=np.intp)], order[np.asarray(reached, dtype=np.intp)]
+
+
+def grasp_nms(R: FloatArray, t: FloatArray, scores: FloatArray, dist: float = 0.03,
+              angle_deg: float = 30.0, max_keep: int | None = None) -> NDArray[np.intp]:
+    """Greedy grasp NMS (GraspNet-1Billion: 3 cm / 30°); kept indices, best score first.
+
+    A grasp is suppressed when a better kept grasp has its centre within ``dist`` *and* its
+    rotation within ``angle_deg`` (finger-swap symmetric).
+    """
+    return _greedy_nms(R, t, scores, dist, angle_deg, max_keep)[0]
+
+
+def lazy_grasp_nms(R: FloatArray, t: FloatArray, bound: FloatArray,
+                   exact: Callable[[NDArray[np.intp]], FloatArray], dist: float = 0.03,
+                   angle_deg: float = 30.0, max_keep: int | None = None,
+                   batch: int = 128) -> tuple[NDArray[np.intp], FloatArray]:
+    """:func:`grasp_nms` of scores ``exact(i)`` that cost to compute, known ``≤ bound``:
+    the same kept indices, and the scores, exact at every grasp it had to compute.
+
+    NMS runs on the bounds; the first ``batch`` grasps still bounded that it reaches
+    unsuppressed get their exact scores, and it runs again, until it reaches none: then
+    every grasp it kept has its exact score and every bounded one was suppressed by kept
+    ones at its bound's place, so at its exact, later place too (more are kept by then).
+    The grasps NMS suppresses are never computed. Needs ``bound ≥ 0``
+    and ``0 ≤ exact ≤ bound``, as for a score times a factor in [0, 1]; otherwise every score
+    is computed.
+    """
+    scores = np.asarray(bound, dtype=np.float64).copy()
+    if np.any(scores < 0):
+        scores = np.asarray(exact(np.arange(len(scores))), dtype=np.float64)
+        return grasp_nms(R, t, scores, dist, angle_deg, max_keep), scores
+    pending = np.ones(len(scores), dtype=bool)
+    while True:
+        keep, reached = _greedy_nms(R, t, scores, dist, angle_deg, max_keep, pending, batch)
+        if reached.size == 0:
+            return keep, scores
+        scores[reached] = exact(reached)
+        pending[reached] = False
 
 
 def to_camera_graspset(world_T_cam: FloatArray, R_world: FloatArray, t_world: FloatArray,

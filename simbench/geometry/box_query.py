@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["MAX_PIECE", "box_points", "points_in_boxes", "reduce_rows"]
+__all__ = ["MAX_PIECE", "box_points", "first_hits", "points_in_boxes", "reduce_rows"]
 
 FloatArray = NDArray[np.float64]
 
@@ -44,8 +44,11 @@ def _pieces(half: FloatArray, target: float) -> tuple[FloatArray, FloatArray, ND
 # (2¹⁴ was 1.5× faster than one block of 10⁶ pairs on GA-Grasp's listings).
 _BLOCK = 1 << 14
 
-# Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres).
+# Largest piece edge (m) when a gripper box is cut for k-d tree listing (_piece_spheres), and
+# the smallest: a box thinner than that (a slab between two close depths) is not cut into
+# slivers, its pieces' spheres just reach past it.
 MAX_PIECE = 0.06
+MIN_PIECE = 0.005
 # box_points lists every point of its boxes, and a point near several pieces is listed once
 # per piece: pieces twice the thinnest side list fewer pairs in all. On GA-Grasp's general
 # table4 frames its detect() took 0.72 s of CPU per frame at scale 1, 0.65 s at 1.5–4.
@@ -54,10 +57,11 @@ _LIST_SCALE = 2.0
 
 def _layout(hmax: FloatArray, max_piece: float, scale: float = 1.0
             ) -> tuple[FloatArray, FloatArray, NDArray[np.int_]]:
-    """:func:`_pieces` about ``scale`` times as big as the box's thinnest side, at most
-    ``max_piece``: at ``scale`` 1 their bounding spheres stay close to the box, so nearby
-    surfaces (the target 1 cm beside a finger) fall outside them and cost nothing."""
-    return _pieces(hmax, min(max_piece, scale * 2.0 * float(hmax.min())) * 1.0001)
+    """:func:`_pieces` about ``scale`` times as big as the box's thinnest side, within
+    ``[MIN_PIECE, max_piece]``: at ``scale`` 1 their bounding spheres stay close to the box, so
+    nearby surfaces (the target 1 cm beside a finger) fall outside them and cost nothing."""
+    target = min(max_piece, max(MIN_PIECE, scale * 2.0 * float(hmax.min())))
+    return _pieces(hmax, target * 1.0001)
 
 
 def _piece_spheres(poses: FloatArray, centres: FloatArray, offs: FloatArray, ph: FloatArray
@@ -116,8 +120,9 @@ def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
 
 def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatArray,
             busy: NDArray[np.intp], radius: float, npc: int, centres: FloatArray,
-            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
-    """The points inside the box listed by the pieces ``busy``: their piece and grasp-frame position.
+            half: FloatArray) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.intp]]:
+    """The points inside the box listed by the pieces ``busy``: their piece, grasp-frame
+    position and index in ``points``.
 
     One k-d tree of the piece centres against the cloud's gives every (piece, point) pair
     within ``radius`` as flat arrays (``sparse_distance_matrix``), without a Python list per
@@ -125,66 +130,91 @@ def _listed(tree: cKDTree, points: FloatArray, poses: FloatArray, world: FloatAr
     piece (callers that count dedupe).
     """
     if busy.size == 0:
-        return busy, np.zeros((0, 3))
+        return busy, np.zeros((0, 3)), busy
     pairs = cKDTree(world[busy]).sparse_distance_matrix(tree, radius, output_type="ndarray")
     piece = busy[pairs["i"]]
     rows, rel = _inside_rows(poses, piece // npc, points, pairs["j"], centres, half)
-    return piece[rows], rel
+    return piece[rows], rel, pairs["j"][rows]
 
 
 def points_in_boxes(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
                      half: FloatArray, *, count: bool,
                      max_piece: float = MAX_PIECE) -> NDArray[np.int64]:
-    """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag.
+    """Per grasp: number of points inside its boxes (``count``) or a 0/1 hit flag
+    (:func:`first_hits` ``>= 0``).
 
     ``centres``/``half`` are ``(N, B, 3)`` in the grasp frame. Box type ``b`` is cut into
     pieces laid out for the largest extents over N (so one k-d tree query serves all grasps);
-    a listed point counts when it is inside the grasp's own box and, for ``count``, when the
-    piece that lists it is the grid cell it falls in (so each point counts once).
+    a listed point counts when it is inside the grasp's own box and when the piece that lists
+    it is the grid cell it falls in (so each point counts once).
     """
+    if not count:
+        return (first_hits(tree, points, poses, centres, half, max_piece=max_piece) >= 0).astype(np.int64)
     n, nb = centres.shape[:2]
     out = np.zeros(n, dtype=np.int64)
     if n == 0 or len(points) == 0:
         return out
     for b in range(nb):
+        hmax = half[:, b].max(axis=0)
+        offs, ph, grid = _layout(hmax, max_piece)
+        world, radius = _piece_spheres(poses, centres[:, b], offs, ph)
+        npc = int(np.prod(grid))
+        dist, _ = tree.query(world, k=1, distance_upper_bound=radius)
+        busy = np.flatnonzero(np.isfinite(dist))
+        piece, rel, _ = _listed(tree, points, poses, world, busy, radius, npc, centres[:, b], half[:, b])
+        grasp = piece // npc
+        cell = np.floor((rel - centres[grasp, b] + hmax) / (2 * ph)).astype(np.int64)
+        cell = np.clip(cell, 0, grid - 1)
+        out += np.bincount(grasp[np.ravel_multi_index(cell.T, grid) == piece % npc], minlength=n)
+    return out
+
+
+def first_hits(tree: cKDTree, points: FloatArray, poses: FloatArray, centres: FloatArray,
+               half: FloatArray, hint: NDArray[np.intp] | None = None,
+               max_piece: float = MAX_PIECE) -> NDArray[np.intp]:
+    """Per grasp: the index of a point inside one of its boxes ``(N, B, 3)``, −1 where none is.
+
+    ``hint`` ``(N,)`` names a point per grasp to test first (−1: none), e.g. the one that hit
+    a neighbouring pose: a grasp it hits needs no k-d tree query. Which point is returned
+    may depend on the hint; whether one is (−1 or not) does not.
+    """
+    n, nb = centres.shape[:2]
+    hit = np.full(n, -1, dtype=np.intp)
+    if n == 0 or len(points) == 0:
+        return hit
+    if hint is not None:
+        for b in range(nb):
+            g = np.flatnonzero((hint >= 0) & (hit < 0))
+            rows, _ = _inside_rows(poses, g, points, hint[g], centres[:, b], half[:, b])
+            hit[g[rows]] = hint[g[rows]]
+    for b in range(nb):
         # One piece layout per box type, from the largest extents over all N grasps (a grasp's
         # pieces do not depend on which other grasps are still tested).
         hmax = half[:, b].max(axis=0)
-        # A hit flag is final: later boxes test only the grasps that are still free.
-        sub = np.arange(n) if count else np.flatnonzero(out == 0)
+        # A hit is final: later boxes test only the grasps that are still free.
+        sub = np.flatnonzero(hit < 0)
         if sub.size == 0:
             break
         offs, ph, grid = _layout(hmax, max_piece)
         world, radius = _piece_spheres(poses[sub], centres[sub, b], offs, ph)
         npc = int(np.prod(grid))
         dist, nearest = tree.query(world, k=1, distance_upper_bound=radius)
-        hit = np.zeros(sub.size, dtype=bool)
-        if not count:
-            if np.allclose(half[:, b], hmax):
-                # A point in a piece's inscribed ball lies in the box: a hit without listing.
-                hit[np.flatnonzero(dist <= float(ph.min())) // npc] = True
-            # A piece's nearest point inside its grasp's box is a hit without listing too;
-            # a grasp with a hit lists none of its pieces.
-            near = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
-            rows, _ = _inside_rows(poses[sub], near // npc, points, nearest[near], centres[sub, b], half[sub, b])
-            hit[near[rows] // npc] = True
-        busy = np.flatnonzero(np.isfinite(dist) & ~np.repeat(hit, npc))
-        if busy.size:
-            piece, rel = _listed(tree, points, poses[sub], world, busy, radius, npc,
-                                 centres[sub, b], half[sub, b])
-            grasp = piece // npc
-            if count:
-                cell = np.floor((rel - centres[sub[grasp], b] + hmax) / (2 * ph)).astype(np.int64)
-                cell = np.clip(cell, 0, grid - 1)
-                grasp = grasp[np.ravel_multi_index(cell.T, grid) == piece % npc]
-            hits = np.bincount(grasp, minlength=sub.size)
-        else:
-            hits = np.zeros(sub.size, dtype=np.int64)
-        if count:
-            out += hits
-        else:
-            out[sub[hit | (hits > 0)]] = 1
-    return out
+        found = np.full(sub.size, -1, dtype=np.intp)
+        if np.allclose(half[:, b], hmax):
+            # A point in a piece's inscribed ball lies in the box: a hit without listing.
+            ball = np.flatnonzero(dist <= float(ph.min()))
+            found[ball // npc] = nearest[ball]
+        # A piece's nearest point inside its grasp's box is a hit without listing too;
+        # a grasp with a hit lists none of its pieces.
+        near = np.flatnonzero(np.isfinite(dist) & (np.repeat(found, npc) < 0))
+        rows, _ = _inside_rows(poses[sub], near // npc, points, nearest[near], centres[sub, b], half[sub, b])
+        found[near[rows] // npc] = nearest[near[rows]]
+        busy = np.flatnonzero(np.isfinite(dist) & (np.repeat(found, npc) < 0))
+        piece, _, point = _listed(tree, points, poses[sub], world, busy, radius, npc,
+                                  centres[sub, b], half[sub, b])
+        found[piece // npc] = point
+        hit[sub] = found
+    return hit
 
 
 def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half: FloatArray,
@@ -203,7 +233,7 @@ def box_points(points: FloatArray, poses: FloatArray, centres: FloatArray, half:
     # extents are smaller) can hold its points. No nearest-point pre-test: most pieces of a
     # closing region hold points, and an empty piece adds no pair to the listing.
     overlap = np.all(np.abs(offs)[None] - ph <= half[:, None] * (1 + 1e-9) + 1e-12, axis=-1)
-    piece, rel = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
+    piece, rel, _ = _listed(tree, points, poses, world, np.flatnonzero(overlap), radius, npc, centres, half)
     return piece // npc, rel
 
 

@@ -20,7 +20,8 @@ closes its pads *symmetrically* about the centre, over the pad span
 4. **outline** — with ``oblique_score < 1``, a free grasp whose pad meets the object's outline
    outside the friction cone, ``φ > atan(friction)`` at either pad
    (:func:`~simbench.geometry.silhouette.outline_angles`: a pad closing on a chord of a
-   round rim), gets ``score_factor = oblique_score``: it is tried only after the square ones;
+   round rim), has its ``score_factor`` multiplied by ``oblique_score``: it is tried only after
+   the square ones;
 5. **blind fingers** — with ``blind_score < 1`` and the cloud's camera ``view``, a free grasp
    whose swept fingers cross pixels without depth, more than ``blind_share`` of their volume
    (:func:`~simbench.geometry.depth_holes.finger_blind_share`), has its ``score_factor``
@@ -48,13 +49,14 @@ from simbench.geometry.closing_points import ClosingPoints
 from simbench.geometry.depth_holes import finger_blind_share
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
+    FREE,
     GripperGeometry,
-    collision_free,
+    collision_points,
 )
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.geometry.silhouette import outline_angles
 
-__all__ = ["DepthView", "FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset"]
+__all__ = ["DepthView", "FitConfig", "FittedGrasps", "fit_grasps", "fit_graspset", "outline_factors"]
 
 FloatArray = NDArray[np.float64]
 Widen = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
@@ -162,14 +164,18 @@ def _measure_distinct(poses: FloatArray, depths: FloatArray, widths: FloatArray,
         widths = np.where(np.isfinite(w), w, widths)
     if not cfg.collision_check:
         return poses, widths, np.ones(len(poses), dtype=bool)
-    return poses, widths, collision_free(fit.cloud, poses, widths, depths, fit.table_z, geometry=g,
-                                         tree=fit.tree)
+    # The point that hit a pose at a deeper level most often hits it again: test it first.
+    hit = collision_points(fit.cloud, poses, widths, depths, fit.table_z, geometry=g, tree=fit.tree,
+                           hint=fit.last_hit[ids])
+    fit.last_hit[ids[hit >= 0]] = hit[hit >= 0]
+    return poses, widths, hit == FREE
 
 
 @dataclass(frozen=True)
 class _Fit:
     """What steps 1–3 read besides the grasps: the cloud, its tree, the table height, the
-    config, the detector's ``widen`` rule and the step-1 point listing (None: no width step)."""
+    config, the detector's ``widen`` rule, the step-1 point listing (None: no width step) and,
+    per pose, the cloud point that last hit its gripper (−1: none yet)."""
 
     cloud: FloatArray
     tree: cKDTree
@@ -177,17 +183,32 @@ class _Fit:
     cfg: FitConfig
     widen: Widen | None
     pads: ClosingPoints | None
+    last_hit: NDArray[np.intp]
+
+
+def outline_factors(cloud: FloatArray, poses: FloatArray, widths: FloatArray, depths: FloatArray,
+                    cfg: FitConfig, tree: cKDTree) -> FloatArray:
+    """Step 4's factor of fitted grasps: ``oblique_score`` where a pad meets the outline
+    outside the friction cone, 1 elsewhere (once per distinct grasp)."""
+    first, inverse = _distinct(poses, widths, depths)
+    phi = outline_angles(cloud, poses[first], widths[first], depths[first], cfg.outline_above,
+                         cfg.geometry, tree)[inverse]
+    oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
+    return np.where(oblique, cfg.oblique_score, 1.0)
 
 
 def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud: FloatArray,
                table_z: float | None, cfg: FitConfig = FitConfig(), tree: cKDTree | None = None,
-               widen: Widen | None = None, view: DepthView | None = None) -> FittedGrasps:
+               widen: Widen | None = None, view: DepthView | None = None,
+               outline: bool = True) -> FittedGrasps:
     """Fit world grasps ``poses`` (N, 4, 4) with ``depths``/``widths`` (N,) to the world
     ``cloud`` (M, 3) above ``table_z`` (None: no table test); steps in the module doc
     (step 5 needs ``view``).
 
     ``widen(poses, depths, widths) -> widths`` runs after each width measurement (NaN where
     no point lies between the pads). ``tree`` may pass a prebuilt ``cKDTree(cloud)``.
+    ``outline=False`` leaves step 4 to the caller (:func:`outline_factors`, whose factor
+    multiplies the others last): for grasps NMS will suppress it need not be computed.
     """
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4).copy()
     depths = np.asarray(depths, dtype=np.float64).reshape(-1).copy()
@@ -203,7 +224,7 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     # Step 1 lists each distinct pose's points once, however many depths step 2 tries.
     first, ids = _distinct(poses)
     pads = ClosingPoints(cloud, tree, poses[first], cfg.geometry) if cfg.measure_width else None
-    fit = _Fit(cloud, tree, table_z, cfg, widen, pads)
+    fit = _Fit(cloud, tree, table_z, cfg, widen, pads, np.full(len(first), -1, dtype=np.intp))
     todo = np.ones(n, dtype=bool)
     for level in levels:
         i = np.flatnonzero(todo & (depths < level - 1e-6))
@@ -216,14 +237,6 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
         todo[j] = False
     i = np.flatnonzero(todo)
     poses[i], widths[i], free[i] = _measure(poses[i], depths[i], widths[i], ids[i], fit)
-    if cfg.oblique_score < 1:
-        i = np.flatnonzero(free)
-        first, inverse = _distinct(poses[i], widths[i], depths[i])
-        i_once = i[first]
-        phi = outline_angles(cloud, poses[i_once], widths[i_once], depths[i_once], cfg.outline_above,
-                             cfg.geometry, tree)[inverse]
-        oblique = np.nan_to_num(phi, nan=0.0).max(axis=1) > np.arctan(cfg.friction)
-        factor[i[oblique]] = cfg.oblique_score
     if cfg.blind_score < 1 and view is not None:
         i = np.flatnonzero(free)
         share = finger_blind_share(view.valid, view.K, view.world_T_cam, poses[i], widths[i], depths[i],
@@ -232,6 +245,9 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     if cfg.steep_score < 1:
         steep = -poses[:, 2, 0] < np.cos(np.radians(cfg.steep_deg))    # approach x vs world -z
         factor[free & steep] *= cfg.steep_score
+    if outline and cfg.oblique_score < 1:
+        i = np.flatnonzero(free)
+        factor[i] *= outline_factors(cloud, poses[i], widths[i], depths[i], cfg, tree)
     return FittedGrasps(poses, depths, widths, free, factor)
 
 

@@ -33,14 +33,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from simbench.geometry.box_query import box_points, points_in_boxes, reduce_rows
+from simbench.geometry.box_query import box_points, first_hits, points_in_boxes, reduce_rows
 
 __all__ = [
     "DEFAULT_GEOMETRY",
     "GripperGeometry",
     "box_corners_world",
     "closing_region",
+    "FREE",
+    "TABLE",
     "collision_free",
+    "collision_points",
     "closing_extent",
     "enclosing_widths",
     "gripper_boxes",
@@ -153,21 +156,39 @@ def collision_free(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths
     not part of any box, so the target object's own points may (must) be included.
     ``tree`` may pass a prebuilt ``cKDTree(points_world)`` to reuse across calls.
     """
+    return collision_points(points_world, grasp_poses_world, widths, depths, table_height, sweep,
+                            geometry, tree) == FREE
+
+
+# collision_points' answer for a grasp whose gripper is free, and for one that hits the table.
+FREE, TABLE = -1, -2
+
+
+def collision_points(points_world: ArrayLike, grasp_poses_world: ArrayLike, widths: ArrayLike,
+                     depths: ArrayLike, table_height: float | None, sweep: float = 0.10,
+                     geometry: GripperGeometry = DEFAULT_GEOMETRY, tree: cKDTree | None = None,
+                     hint: NDArray[np.intp] | None = None) -> NDArray[np.intp]:
+    """:func:`collision_free` that says why: per grasp, the index of a cloud point inside the
+    swept gripper, ``TABLE`` where a box corner is below the table, ``FREE`` (−1) where neither.
+
+    ``hint`` ``(N,)`` names a cloud point per grasp to test first (−1: none), such as the point
+    that hit the same pose 1 cm deeper (:func:`~simbench.geometry.box_query.first_hits`).
+    """
     P, T, w, d = _as_inputs(points_world, grasp_poses_world, widths, depths)
     n = T.shape[0]
-    free = np.ones(n, dtype=bool)
+    out = np.full(n, FREE, dtype=np.intp)
     if n == 0:
-        return free
+        return out
     centres, half = gripper_boxes(w, d, geometry, sweep)
     if table_height is not None:
         corners = box_corners_world(T, centres, half)
-        free &= corners[..., 2].min(axis=(1, 2)) >= table_height + 0.003
-    if len(P) and free.any():
-        idx = np.flatnonzero(free)
+        out[corners[..., 2].min(axis=(1, 2)) < table_height + 0.003] = TABLE
+    idx = np.flatnonzero(out == FREE)
+    if len(P) and idx.size:
         tr = tree if tree is not None else cKDTree(P)
-        hit = points_in_boxes(tr, P, T[idx], centres[idx], half[idx], count=False)
-        free[idx[hit > 0]] = False
-    return free
+        out[idx] = first_hits(tr, P, T[idx], centres[idx], half[idx],
+                              hint=None if hint is None else np.asarray(hint)[idx])
+    return out
 
 
 def closing_region(widths: ArrayLike, depths: ArrayLike,

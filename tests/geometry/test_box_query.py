@@ -52,3 +52,14 @@ def test_reduce_rows_takes_rows_in_any_order():
     tree = cKDTree(cloud)
     np.testing.assert_array_equal(collision_free(cloud, poses, widths, depths, None, tree=tree),
                                   collision_free(cloud, poses, widths, depths, None))
+
+
+def test_a_box_thinner_than_the_smallest_piece_is_listed_whole():
+    """A slab between two close depths (1e-9 m thick) is listed without cutting it into slivers."""
+    cloud, poses, widths, depths = box_scene(6, n_grasps=30)
+    centres = np.c_[depths, np.zeros(30), np.zeros(30)]
+    half = np.c_[np.full(30, 1e-9), np.full(30, 0.04), np.full(30, 0.011)]
+    cloud = np.concatenate([cloud, (poses[:, :3, :3] @ centres[:, :, None])[:, :, 0] + poses[:, :3, 3]])
+    grasp, rel = box_points(cloud, poses, centres, half, cKDTree(cloud))
+    inside = inside_boxes(grasp_frame_points(cloud, poses), centres[:, None], half[:, None])[:, 0]
+    assert inside.sum() >= 30 and sorted(set(grasp.tolist())) == sorted(set(np.nonzero(inside)[0].tolist()))

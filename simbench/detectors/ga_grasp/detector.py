@@ -77,9 +77,9 @@ from simbench.detectors.ga_grasp.head import decode_grasps
 from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
-from simbench.geometry.antipodal import grasp_nms
+from simbench.geometry.antipodal import lazy_grasp_nms
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
-from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps
+from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps, outline_factors
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
 from simbench.geometry.pointcloud import depth_to_valid_points, estimate_table_height
 from simbench.nn.threads import torch_threads
@@ -242,12 +242,23 @@ class GAGraspDetector(Detector):
             return np.where(near_hole, np.minimum(w + self.hole_margin, DEFAULT_GEOMETRY.max_opening), w)
 
         view = DepthView(valid, np.asarray(obs.K, dtype=np.float64), T)
-        fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen, view)
+        # Step 6's outline factor (≤ 1) is computed only for the grasps NMS reaches unsuppressed.
+        fit = fit_grasps(poses, rows[:, 3], rows[:, 1], cloud, table_z, self.fit, tree, widen, view,
+                         outline=False)
         keep = np.flatnonzero(fit.free)
         if keep.size == 0:
             return GraspSet.empty()
-        rows[:, 0] *= fit.score_factor
-        sel = keep[grasp_nms(R_w[keep], fit.poses[keep, :3, 3], rows[keep, 0], 0.03, 30.0, self.top_k)]
+
+        def scored(j: np.ndarray) -> np.ndarray:
+            k = keep[j]
+            outline = (outline_factors(cloud, fit.poses[k], fit.widths[k], fit.depths[k], self.fit, tree)
+                       if self.fit.oblique_score < 1 else 1.0)
+            return rows[k, 0] * (fit.score_factor[k] * outline)
+
+        bound = rows[keep, 0] * fit.score_factor[keep]
+        nms, rows[keep, 0] = lazy_grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, scored, 0.03, 30.0,
+                                            self.top_k)
+        sel = keep[nms]
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))
         rows[moved, 13:16] = (fit.poses[moved, :3, 3] - T[:3, 3]) @ T[:3, :3]
