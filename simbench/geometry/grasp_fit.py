@@ -14,7 +14,11 @@ closes its pads *symmetrically* about the centre, over the pad span
    object or pinches its nearer side: a vessel's wall between a finger inside and one outside;
 2. **depth** — with ``deepen_to``, each grasp tries ``deepen_to``, ``deepen_to − step``, …
    down to its own depth and takes the deepest at which its gripper is free (step 3): a pad
-   reaching 1 cm past the first surface pinches only an object's top edge;
+   reaching 1 cm past the first surface pinches only an object's top edge. With
+   ``deepen_hole_share`` and the cloud's camera ``view``, a grasp where at least that share
+   of the 31 × 31 pixels around its centre lacks depth
+   (:func:`~simbench.geometry.depth_holes.local_hole_share`: glass) keeps its own depth: step
+   3 cannot see the glass that a deeper finger would meet;
 3. **collision** — the pre-shaped gripper, swept over the last 10 cm of the approach, must
    be free of the cloud and the table (:func:`~simbench.geometry.gripper.collision_free`);
 4. **outline** — with ``oblique_score < 1``, a free grasp whose pad meets the object's outline
@@ -46,7 +50,7 @@ from scipy.spatial import cKDTree
 
 from simbench.api.grasps import GraspSet
 from simbench.geometry.closing_points import ClosingPoints
-from simbench.geometry.depth_holes import finger_blind_share
+from simbench.geometry.depth_holes import finger_blind_share, local_hole_share
 from simbench.geometry.gripper import (
     DEFAULT_GEOMETRY,
     FREE,
@@ -71,6 +75,7 @@ class FitConfig:
     recentre: bool = False       # step 1 moves the centre between the outermost points
     deepen_to: float = 0.0       # step 2's deepest depth (m); 0 turns it off
     deepen_step: float = 0.01    # step 2's decrement (m): GraspNet's depth bins
+    deepen_hole_share: float | None = None  # step 2 skips grasps with this share of missing depth around them
     collision_check: bool = True  # step 3
     oblique_score: float = 1.0   # step 4's score factor; 1 turns it off
     friction: float = 0.5        # step 4's cone, tan φ ≤ friction (antipodal's default μ)
@@ -203,7 +208,7 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
                outline: bool = True) -> FittedGrasps:
     """Fit world grasps ``poses`` (N, 4, 4) with ``depths``/``widths`` (N,) to the world
     ``cloud`` (M, 3) above ``table_z`` (None: no table test); steps in the module doc
-    (step 5 needs ``view``).
+    (step 2's ``deepen_hole_share`` and step 5 need ``view``).
 
     ``widen(poses, depths, widths) -> widths`` runs after each width measurement (NaN where
     no point lies between the pads). ``tree`` may pass a prebuilt ``cKDTree(cloud)``.
@@ -226,8 +231,13 @@ def fit_grasps(poses: FloatArray, depths: FloatArray, widths: FloatArray, cloud:
     pads = ClosingPoints(cloud, tree, poses[first], cfg.geometry) if cfg.measure_width else None
     fit = _Fit(cloud, tree, table_z, cfg, widen, pads, np.full(len(first), -1, dtype=np.intp))
     todo = np.ones(n, dtype=bool)
+    deepen = np.ones(n, dtype=bool)
+    if cfg.deepen_hole_share is not None and view is not None and levels.size:
+        T = view.world_T_cam
+        centres_cam = (poses[:, :3, 3] - T[:3, 3]) @ T[:3, :3]
+        deepen = local_hole_share(view.valid, view.K, centres_cam) < cfg.deepen_hole_share
     for level in levels:
-        i = np.flatnonzero(todo & (depths < level - 1e-6))
+        i = np.flatnonzero(todo & deepen & (depths < level - 1e-6))
         if i.size == 0:
             continue
         deeper = np.full(i.size, level)
@@ -271,8 +281,9 @@ def fit_graspset(grasps: GraspSet, depth: NDArray[np.floating], K: NDArray[np.fl
     pts = pts[:: max(1, -(-len(pts) // max_points))]
     cloud = pts @ T[:3, :3].T + T[:3, 3]
     table_z = estimate_table_height(cloud[:, 2]) if cfg.collision_check else None
-    # Step 5 alone reads the view; the valid mask is a pass over every pixel.
-    view = DepthView(np.isfinite(d) & (d > 0), np.asarray(K, dtype=np.float64), T) if cfg.blind_score < 1 else None
+    # Only steps 2 (with deepen_hole_share) and 5 read the view; the valid mask is a pass over every pixel.
+    view = (DepthView(np.isfinite(d) & (d > 0), np.asarray(K, dtype=np.float64), T)
+            if cfg.blind_score < 1 or cfg.deepen_hole_share is not None else None)
     fit = fit_grasps(grasps.to_world(T), grasps.depths, grasps.widths, cloud, table_z, cfg, view=view)
     keep = np.flatnonzero(fit.free)
     t_cam = (fit.poses[keep, :3, 3] - T[:3, 3]) @ T[:3, :3]

@@ -66,6 +66,29 @@ def test_deepen_takes_the_deepest_free_depth_above_the_table() -> None:
     assert shallow.depths[0] == pytest.approx(0.01)
 
 
+def test_grasps_where_depth_is_missing_keep_their_own_depth() -> None:
+    # Two 5 cm blocks 20 cm apart seen from 0.5 m above; the depth around the second's top is
+    # blanked (as on glass): with deepen_hole_share only the first deepens.
+    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
+    cloud = np.vstack([box, box + [0.2, 0, 0], _table(0.3)])
+    poses = np.stack([_topdown(0.0, 0.0, 0.05), _topdown(0.2, 0.0, 0.05)])
+    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+    cam = np.eye(4)
+    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    cam[:3, 3] = (0, 0, 0.5)
+    valid = np.ones((480, 640), dtype=bool)
+    u = int(round(600 * 0.2 / 0.45 + 320))
+    valid[230:250, u - 10:u + 10] = False                # 400 of the 961 pixels around it
+    args = (poses, [0.01, 0.01], [0.05, 0.05], cloud, TABLE)
+    view = DepthView(valid, K, cam)
+    np.testing.assert_allclose(fit_grasps(*args, FitConfig(deepen_to=0.03), view=view).depths, [0.03, 0.03])
+    kept = fit_grasps(*args, FitConfig(deepen_to=0.03, deepen_hole_share=0.15), view=view)
+    assert kept.free.all()
+    np.testing.assert_allclose(kept.depths, [0.03, 0.01])
+    np.testing.assert_allclose(fit_grasps(*args, FitConfig(deepen_to=0.03, deepen_hole_share=0.5),
+                                          view=view).depths, [0.03, 0.03])
+
+
 def test_a_finger_on_a_neighbour_is_dropped() -> None:
     box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
     neighbour = _block(0.058, 0.09, -0.015, 0.015, 0.06)   # where the +x finger comes down

@@ -121,6 +121,7 @@ class GAGraspDetectorConfig:
     input_fill_min_share: float = option(0.3, "share of missing depth around a hole that fills it")
     recentre: bool = option(True, "move each grasp midway between the points its pads will meet (step 4)")
     deepen_to: float = option(0.04, "try each grasp this deep first, then 1 cm shallower down to its own depth (m; 0: off)")
+    deepen_hole_share: float | None = option(None, "grasps with this share of missing depth around them keep their own depth (None: deepen all)")
     friction: float = option(0.5, "friction coefficient of the contact-outline test (step 6)")
     oblique_score: float = option(0.5, "score factor of grasps whose pad meets the outline outside the friction cone (step 6; 1: off)")
     outline_above: float = option(0.02, "step 6 reads the outline from the pads' reach plus this much above it (m)")
@@ -142,7 +143,8 @@ class GAGraspDetector(Detector):
         fill_holes_px, hole_margin, hole_density = cfg.fill_holes_px, cfg.hole_margin, cfg.hole_density
         input_fill_px, input_fill_min_share = cfg.input_fill_px, cfg.input_fill_min_share
         self.fit = FitConfig(measure_width=width == "cloud", width_margin=width_margin, recentre=cfg.recentre,
-                             deepen_to=cfg.deepen_to, collision_check=collision_check,
+                             deepen_to=cfg.deepen_to, deepen_hole_share=cfg.deepen_hole_share,
+                             collision_check=collision_check,
                              oblique_score=cfg.oblique_score, friction=cfg.friction,
                              outline_above=cfg.outline_above, blind_score=cfg.blind_score,
                              blind_share=cfg.blind_share)
