@@ -33,6 +33,8 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    of the network's depth bins) each grasp takes the deepest depth from there down to its
    own, in 1 cm steps, at which step 5 passes: the closed loop showed the network's 1–2 cm
    grasps pinching objects' top edges (results/ga_grasp/README.md, *Closed loop*);
+   ``deepen_hole_share`` (off) exempts grasps where that share of the pixels around them
+   lacks depth: at 0.15 glass success fell 12.5 points (same README, *Deepening near holes*);
 5. grasps whose pre-shaped gripper would hit the cloud or the table are removed
    (:func:`simbench.geometry.gripper.collision_free`, the check GSNet's inference does with its
    model-free collision detector, Fang et al. 2020);
@@ -46,7 +48,9 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    cross pixels without depth, more than ``blind_share`` (0) of their volume, has its score
    multiplied by ``blind_score``; off (1) by default: at 0.5 glass collisions halved in the
    closed loop but slips rose more (``results/blind/``);
-8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``.
+8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``. Step 6's factor is computed only
+   for the grasps NMS reaches unsuppressed (:func:`simbench.geometry.antipodal.lazy_grasp_nms`:
+   the same grasps as computing it for all, at less than half its cost).
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
 `simbench eval-ap --split train --max-scenes 10 --max-views 2`), never on the test split;
