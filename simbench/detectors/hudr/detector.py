@@ -22,7 +22,7 @@ harness gives one frame per attempt, so it is left out.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,13 @@ from simbench.api.grasps import GraspSet
 from simbench.api.registry import register
 from simbench.detectors.hudr.candidates import Candidates, plane_candidates
 from simbench.detectors.hudr.glass import glass_columns
-from simbench.detectors.hudr.grasp_from_plane import MAX_TILT_DEG, corner_grasp, plane_rectangle, top_plane
+from simbench.detectors.hudr.grasp_from_plane import (
+    MAX_TILT_DEG,
+    corner_grasp,
+    plane_rectangle,
+    top_plane,
+    toward_vertical,
+)
 from simbench.detectors.hudr.planes import consistent_cluster, dbscan
 from simbench.detectors.hudr.segmentation import Segmentation, SegmenterConfig, segment
 from simbench.geometry.antipodal import grasp_nms, to_camera_graspset
@@ -57,6 +63,8 @@ class HUDRConfig:
     min_cluster: int = option(30, "fewest points of a cluster that is planned on")
     top_k: int = option(50, "grasps returned, best first")
     glass_max_tilt_deg: float = option(45.0, "most tilt from the table normal of a glass instance's top plane (deg; opaque: 45)")
+    fallback_tilt_deg: float | None = option(None, "also propose each tilted plane's grasps turned to this tilt from vertical (deg; None: off)")
+    fallback_score: float = option(0.5, "score factor of those turned grasps")
     seed: int = option(0, "RANSAC seed until the first reset")
     segmenter: SegmenterConfig = option(SegmenterConfig(), "the classical instance segmenter")
     geometry: GripperGeometry = option(DEFAULT_GEOMETRY, "finger and palm geometry of the 2F-85")
@@ -141,6 +149,12 @@ class HUDRDetector(Detector):
                 support = plane.inliers.size / len(cluster)
                 parts.append(plane_candidates(pg, cluster, support, up, d, self.geometry))
                 owner.append(i)
+                turned = (toward_vertical(pg, up, self.config.fallback_tilt_deg)
+                          if self.config.fallback_tilt_deg is not None else None)
+                if turned is not None:
+                    c = plane_candidates(turned, cluster, support, up, d, self.geometry)
+                    parts.append(replace(c, score=c.score * self.config.fallback_score))
+                    owner.append(i)
         C = Candidates.concat(parts)
         instance = np.repeat(np.asarray(owner, dtype=np.int64), [len(p.score) for p in parts])
         np.add.at(st.candidates, instance, 1)

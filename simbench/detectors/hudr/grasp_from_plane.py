@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from simbench.detectors.hudr.planes import RANSAC_T, Plane, ransac_plane
 
-__all__ = ["MAX_TILT_DEG", "PlaneGrasp", "corner_grasp", "plane_rectangle", "top_plane"]
+__all__ = ["MAX_TILT_DEG", "PlaneGrasp", "corner_grasp", "plane_rectangle", "top_plane", "toward_vertical"]
 
 FloatArray = NDArray[np.float64]
 
@@ -119,3 +119,32 @@ def top_plane(points: FloatArray, up: FloatArray, rng: np.random.Generator,
     n, d = (plane.normal, plane.offset) if plane.normal @ up >= 0 else (-plane.normal, -plane.offset)
     inl = np.flatnonzero(np.abs(P @ n + d) < RANSAC_T)
     return Plane(normal=n, offset=d, inliers=inl, sum_distance=plane.sum_distance)
+
+
+def toward_vertical(pg: PlaneGrasp, up: FloatArray, tilt_deg: float) -> PlaneGrasp | None:
+    """``pg`` with its approach turned about its closing axis ``y`` toward ``−up`` until it is
+    ``tilt_deg`` from it (or as close as a turn about ``y`` gets); None when ``pg`` is
+    within ``tilt_deg + 5°`` already (ours: a second approach for when the arm cannot reach
+    the plane's normal, which on glass can tilt up to :data:`MAX_TILT_DEG`).
+
+    With ``d = −up``, ``d⊥ = d − (d·y) y`` (unit ``d̂⊥``) and ``e`` the unit part of ``x``
+    normal to ``d̂⊥``: ``x' = cos φ d̂⊥ + sin φ e`` with ``cos φ = cos(tilt) / ‖d⊥‖``, so
+    ``x'·d = cos(tilt)``; ``z' = x' × y``.
+    """
+    x, y = pg.R[:, 0], pg.R[:, 1]
+    d = -np.asarray(up, dtype=np.float64)
+    if x @ d >= np.cos(np.radians(tilt_deg + 5.0)):
+        return None
+    d_perp = d - (d @ y) * y
+    norm = float(np.linalg.norm(d_perp))
+    if norm < 1e-6:
+        return None
+    d_hat = d_perp / norm
+    e = x - (x @ d_hat) * d_hat
+    if np.linalg.norm(e) < 1e-9:
+        return None
+    e /= np.linalg.norm(e)
+    phi = np.arccos(min(1.0, np.cos(np.radians(tilt_deg)) / norm))
+    x2 = np.cos(phi) * d_hat + np.sin(phi) * e
+    R = np.stack([x2, y, np.cross(x2, y)], axis=1)
+    return PlaneGrasp(R=R, centre=pg.centre, theta=pg.theta, width=pg.width, long_side=pg.long_side)
