@@ -12,7 +12,13 @@ from frames import fraction_on_objects, rendered_frame
 
 from simbench.api import get_detector
 from simbench.api.detector import Observation
-from simbench.detectors.hudr.grasp_from_plane import corner_grasp, plane_rectangle, top_plane
+from simbench.detectors.hudr.grasp_from_plane import (
+    PlaneGrasp,
+    corner_grasp,
+    plane_rectangle,
+    top_plane,
+    toward_vertical,
+)
 from simbench.detectors.hudr.planes import consistent_cluster, dbscan, ransac_plane
 from simbench.detectors.hudr.segmentation import segment
 
@@ -88,6 +94,31 @@ def test_corner_construction_on_known_rectangle() -> None:
     assert abs(pg.theta - phi) < np.deg2rad(0.1)                    # arctan of the long side
     assert abs(pg.width - 0.040) < 2e-4 and abs(pg.long_side - 0.060) < 2e-4
     assert np.allclose(pg.centre, centre, atol=2e-4)
+
+
+@pytest.mark.parametrize("closing_up", [0.0, 0.3])
+def test_turned_toward_vertical_keeps_the_closing_axis(closing_up: float) -> None:
+    # A grasp approaching 40 deg from straight down (down = -up); its closing axis y is level,
+    # or rises by 0.3 rad, which bounds how close to vertical a turn about y can get.
+    up = np.array([0.0, 0.0, 1.0])
+    a = np.deg2rad(40.0)
+    x = np.array([np.sin(a), 0.0, -np.cos(a)])
+    y = np.array([0.0, np.cos(closing_up), np.sin(closing_up)])
+    y -= (y @ x) * x
+    y /= np.linalg.norm(y)
+    pg = PlaneGrasp(R=np.stack([x, y, np.cross(x, y)], 1), centre=np.zeros(3), theta=0.0, width=0.04,
+                    long_side=0.06)
+    for tilt in (0.0, 15.0):
+        t = toward_vertical(pg, up, tilt)
+        assert t is not None
+        R = t.R
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(R[:, 1], y, atol=1e-12)          # same closing axis
+        got = np.degrees(np.arccos(-R[:, 0] @ up))
+        best = np.degrees(np.arcsin(abs(y @ up)))                    # nearest a turn about y gets
+        assert got == pytest.approx(max(tilt, best), abs=1e-6)
+        assert got < 40.0
+    assert toward_vertical(pg, up, 37.0) is None                     # within tilt + 5 deg already
 
 
 def _iou_per_object(labels: np.ndarray, obs: Observation) -> np.ndarray:
