@@ -12,7 +12,12 @@ Yin et al., "RGB-D-Based Robotic Grasping in Fusion Application Environments", A
 3. per cluster, the top plane by RANSAC (n = 3, k = 1000, t = 3 mm; Algorithm 2), its
    corner rectangle and the paper's ``V = V_ab × V_ac``, θ, W
    (:mod:`simbench.detectors.hudr.grasp_from_plane`), then 2F-85 candidates
-   (:mod:`simbench.detectors.hudr.candidates`);
+   (:mod:`simbench.detectors.hudr.candidates`). A plane tilted more than 5° also gives the
+   same candidates turned about their closing axis to straight down
+   (:func:`~simbench.detectors.hudr.grasp_from_plane.toward_vertical`, ``fallback_tilt_deg``),
+   scored × ``fallback_score`` (0.5), so they are tried only when the arm cannot reach the
+   plane's normal (ours: the harness ends an episode when no grasp is reachable, and a glass
+   top plane fitted to a few depth readings tilts up to 45°; ``results/hudr/``);
 4. :func:`simbench.geometry.gripper.collision_free` against the observed cloud, the glass
    instances' stand-in columns (:mod:`simbench.detectors.hudr.glass`) and the table; grasp NMS
    3 cm / 30° (GraspNet-1Billion); the ``top_k`` best.
@@ -63,7 +68,7 @@ class HUDRConfig:
     min_cluster: int = option(30, "fewest points of a cluster that is planned on")
     top_k: int = option(50, "grasps returned, best first")
     glass_max_tilt_deg: float = option(45.0, "most tilt from the table normal of a glass instance's top plane (deg; opaque: 45)")
-    fallback_tilt_deg: float | None = option(None, "also propose each tilted plane's grasps turned to this tilt from vertical (deg; None: off)")
+    fallback_tilt_deg: float | None = option(0.0, "also propose each tilted plane's grasps turned to this tilt from vertical (deg; None: off)")
     fallback_score: float = option(0.5, "score factor of those turned grasps")
     seed: int = option(0, "RANSAC seed until the first reset")
     segmenter: SegmenterConfig = option(SegmenterConfig(), "the classical instance segmenter")
