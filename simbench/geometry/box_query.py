@@ -99,7 +99,8 @@ def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
         d = [xyz[j].take(idx) for j in range(3)]
         for j in range(3):
             d[j] -= cols[3, j].take(g)
-        ok, rel = None, []
+        ok = np.ones(g.size, dtype=bool)
+        rel: list[FloatArray] = []
         for i in range(3):
             r = cols[i, 0].take(g)
             r *= d[0]
@@ -110,7 +111,7 @@ def _inside_rows(poses: FloatArray, grasp: NDArray[np.intp], points: FloatArray,
             off = r - c_ax[i].take(g)
             np.abs(off, out=off)
             inside = off <= h_ax[i].take(g)
-            ok = inside if ok is None else ok & inside
+            ok &= inside
             rel.append(r)
         keep = np.flatnonzero(ok)
         out_rows.append(keep + start)
