@@ -81,7 +81,7 @@ from simbench.detectors.ga_grasp.head import decode_grasps
 from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
-from simbench.geometry.antipodal import lazy_grasp_nms
+from simbench.geometry.antipodal import grasp_nms, lazy_grasp_nms
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
 from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps, outline_factors
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
@@ -257,13 +257,16 @@ class GAGraspDetector(Detector):
 
         def scored(j: np.ndarray) -> np.ndarray:
             k = keep[j]
-            outline = (outline_factors(cloud, fit.poses[k], fit.widths[k], fit.depths[k], self.fit, tree)
-                       if self.fit.oblique_score < 1 else 1.0)
+            outline = outline_factors(cloud, fit.poses[k], fit.widths[k], fit.depths[k], self.fit, tree)
             return rows[k, 0] * (fit.score_factor[k] * outline)
 
         bound = rows[keep, 0] * fit.score_factor[keep]
-        nms, rows[keep, 0] = lazy_grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, scored, 0.03, 30.0,
-                                            self.top_k)
+        if self.fit.oblique_score < 1:
+            nms, rows[keep, 0] = lazy_grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, scored, 0.03, 30.0,
+                                                self.top_k)
+        else:
+            rows[keep, 0] = bound
+            nms = grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, 0.03, 30.0, self.top_k)
         sel = keep[nms]
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))
