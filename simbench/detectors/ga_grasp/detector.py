@@ -81,7 +81,7 @@ from simbench.detectors.ga_grasp.head import decode_grasps
 from simbench.detectors.ga_grasp.net import GAGraspConfig, GAGraspNet
 from simbench.detectors.ga_grasp.targets import build_input
 from simbench.detectors.ga_grasp.train import config_from_dict
-from simbench.geometry.antipodal import grasp_nms, lazy_grasp_nms
+from simbench.geometry.antipodal import grasp_nms, lazy_grasp_nms, rotation_angle
 from simbench.geometry.depth_holes import fill_dense_holes, fill_holes, hole_share_map, local_hole_share
 from simbench.geometry.grasp_fit import DepthView, FitConfig, fit_grasps, outline_factors
 from simbench.geometry.gripper import DEFAULT_GEOMETRY, enclosing_widths
@@ -131,6 +131,7 @@ class GAGraspDetectorConfig:
     outline_above: float = option(0.02, "step 6 reads the outline from the pads' reach plus this much above it (m)")
     blind_score: float = option(1.0, "score factor of grasps whose swept fingers cross pixels without depth (step 7; 1: off)")
     blind_share: float = option(0.0, "share of the swept fingers' volume without depth above which step 7 applies")
+    repeat_score: float = option(1.0, "score factor of grasps NMS would merge with the last call's best grasp (step 8; 1: off)")
 
 
 @register("ga_grasp")
@@ -174,11 +175,14 @@ class GAGraspDetector(Detector):
             raise ValueError("need input_fill_px >= 0 and 0 <= input_fill_min_share <= 1, got "
                              f"{input_fill_px}, {input_fill_min_share}")
         self.input_fill_px, self.input_fill_min_share = input_fill_px, input_fill_min_share
+        if not 0 <= cfg.repeat_score <= 1:
+            raise ValueError(f"need 0 <= repeat_score <= 1, got {cfg.repeat_score}")
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
-        """Re-seed the point sampler (one stream per episode)."""
+        """Re-seed the point sampler (one stream per episode) and forget the last best grasp."""
         self._rng = np.random.default_rng(seed)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None   # world (R, t) of the last call's best
 
     def _check_cloud(self, seen: np.ndarray, valid: np.ndarray, K: np.ndarray,
                      voxel_xyz: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
@@ -255,12 +259,23 @@ class GAGraspDetector(Detector):
         if keep.size == 0:
             return GraspSet.empty()
 
+        # A grasp NMS would merge with the last call's best is most likely the one the arm just
+        # tried; its object is still there, so that try failed (repeat_score).
+        factor = fit.score_factor[keep]
+        if self._last is not None and self.config.repeat_score < 1:
+            R_last, t_last = self._last
+            again = ((np.linalg.norm(fit.poses[keep, :3, 3] - t_last, axis=1) < 0.03)
+                     & (rotation_angle(R_last[None], R_w[keep]) < np.deg2rad(30.0)))
+            factor = np.where(again, factor * self.config.repeat_score, factor)
+        reduced = np.zeros(len(rows))
+        reduced[keep] = factor
+
         def scored(j: np.ndarray) -> np.ndarray:
             k = keep[j]
             outline = outline_factors(cloud, fit.poses[k], fit.widths[k], fit.depths[k], self.fit, tree)
-            return rows[k, 0] * (fit.score_factor[k] * outline)
+            return rows[k, 0] * (reduced[k] * outline)
 
-        bound = rows[keep, 0] * fit.score_factor[keep]
+        bound = rows[keep, 0] * factor
         if self.fit.oblique_score < 1:
             nms, rows[keep, 0] = lazy_grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, scored, 0.03, 30.0,
                                                 self.top_k)
@@ -268,6 +283,7 @@ class GAGraspDetector(Detector):
             rows[keep, 0] = bound
             nms = grasp_nms(R_w[keep], fit.poses[keep, :3, 3], bound, 0.03, 30.0, self.top_k)
         sel = keep[nms]
+        self._last = (R_w[sel[0]].copy(), fit.poses[sel[0], :3, 3].copy())
         rows[:, 1], rows[:, 3] = fit.widths, fit.depths
         moved = np.flatnonzero(np.any(fit.poses[:, :3, 3] != poses[:, :3, 3], axis=1))
         rows[moved, 13:16] = (fit.poses[moved, :3, 3] - T[:3, 3]) @ T[:3, :3]
