@@ -83,3 +83,33 @@ def test_deepen_and_recentre_move_grasps_only_as_documented() -> None:
     assert np.all(c.widths <= 0.085)
     with pytest.raises(ValueError, match="deepen_to"):
         get_detector("ga_grasp", deepen_to=-0.01)
+
+
+def test_repeat_score_demotes_the_last_best_grasp_until_reset() -> None:
+    """The same frame twice, the point sampler re-seeded in between (a grasp that left its
+    object in place): off, the detector returns the same grasps; with repeat_score the first
+    call's best comes back at half its score and another grasp leads; reset() forgets it."""
+    from simbench.geometry.antipodal import rotation_angle
+
+    obs = rendered_frame("general", 1)
+    plain = get_detector("ga_grasp")
+    plain.reset(0)
+    a = plain.detect(obs)
+    plain._rng = np.random.default_rng(0)
+    np.testing.assert_array_equal(plain.detect(obs).array, a.array)
+    det = get_detector("ga_grasp[repeat_score=0.5]")
+    det.reset(0)
+    first = det.detect(obs)
+    np.testing.assert_array_equal(first.array, a.array)            # a fresh episode: no memory
+    det._rng = np.random.default_rng(0)
+    second = det.detect(obs)
+    R0, t0 = first.rotations[0], first.translations[0]
+    merged = ((np.linalg.norm(second.translations - t0, axis=1) < 0.03)
+              & (rotation_angle(R0[None], second.rotations) < np.deg2rad(30.0)))
+    assert not merged[0]
+    same = np.flatnonzero(np.all(second.array[:, 1:] == first.array[0, 1:], axis=1))
+    assert same.size == 1 and second.scores[same[0]] == pytest.approx(0.5 * first.scores[0], rel=1e-6)
+    det.reset(0)
+    np.testing.assert_array_equal(det.detect(obs).array, a.array)
+    with pytest.raises(ValueError, match="repeat_score"):
+        get_detector("ga_grasp[repeat_score=1.5]")
