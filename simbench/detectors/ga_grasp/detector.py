@@ -50,7 +50,9 @@ Per frame (GA-Grasp §3, inference; docs/references.md):
    closed loop but slips rose more (``results/blind/``);
 8. grasp NMS 3 cm / 30° (GraspNet-1Billion), top ``top_k``. Step 6's factor is computed only
    for the grasps NMS reaches unsuppressed (:func:`simbench.geometry.antipodal.lazy_grasp_nms`:
-   the same grasps as computing it for all, at less than half its cost).
+   the same grasps as computing it for all, at less than half its cost). ``repeat_score``
+   (off) first multiplies the score of grasps NMS would merge with the last call's best:
+   at 0.5 glass success moved −3.9 [−9.0, +0.1] points (results/ga_grasp/README.md).
 
 The step-3/4 width and hole settings were chosen on training scenes 101–110 (2 views each,
 `simbench eval-ap --split train --max-scenes 10 --max-views 2`), never on the test split;
