@@ -35,6 +35,19 @@ def _table(half: float = 0.15, step: float = 0.004) -> np.ndarray:
     return np.stack(np.meshgrid(g, g, [TABLE], indexing="ij"), -1).reshape(-1, 3)
 
 
+def _two_blocks_from_above() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Two 5 cm blocks 20 cm apart on the table, a top-down grasp on each, and a 640 × 480
+    camera 0.5 m above the first looking straight down: (cloud, poses, K, world_T_cam)."""
+    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
+    cloud = np.vstack([box, box + [0.2, 0, 0], _table(0.3)])
+    poses = np.stack([_topdown(0.0, 0.0, 0.05), _topdown(0.2, 0.0, 0.05)])
+    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+    cam = np.eye(4)
+    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    cam[:3, 3] = (0, 0, 0.5)
+    return cloud, poses, K, cam
+
+
 def test_recentre_moves_a_rim_grasp_to_the_middle_of_a_vessel() -> None:
     # Two 4 mm walls of a 4 cm vessel, 8 cm tall; the proposal sits on the near wall.
     walls = np.vstack([_block(-0.002, 0.002, -0.02, 0.02, 0.08), _block(0.034, 0.038, -0.02, 0.02, 0.08)])
@@ -69,13 +82,7 @@ def test_deepen_takes_the_deepest_free_depth_above_the_table() -> None:
 def test_grasps_where_depth_is_missing_keep_their_own_depth() -> None:
     # Two 5 cm blocks 20 cm apart seen from 0.5 m above; the depth around the second's top is
     # blanked (as on glass): with deepen_hole_share only the first deepens.
-    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
-    cloud = np.vstack([box, box + [0.2, 0, 0], _table(0.3)])
-    poses = np.stack([_topdown(0.0, 0.0, 0.05), _topdown(0.2, 0.0, 0.05)])
-    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
-    cam = np.eye(4)
-    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    cam[:3, 3] = (0, 0, 0.5)
+    cloud, poses, K, cam = _two_blocks_from_above()
     valid = np.ones((480, 640), dtype=bool)
     u = int(round(600 * 0.2 / 0.45 + 320))
     valid[230:250, u - 10:u + 10] = False                # 400 of the 961 pixels around it
@@ -107,13 +114,7 @@ def test_blind_fingers_demote_only_with_a_view_and_a_factor() -> None:
     # A camera 0.5 m above the box looking down; blank the pixels where the +x finger
     # sweeps (inner face 35 mm out at the fitted 5 cm width): that grasp is blind, the one
     # with the same box 20 cm away is not.
-    box = _block(-0.015, 0.015, -0.015, 0.015, 0.05)
-    cloud = np.vstack([box, box + [0.2, 0, 0], _table(0.3)])
-    poses = np.stack([_topdown(0.0, 0.0, 0.05), _topdown(0.2, 0.0, 0.05)])
-    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
-    cam = np.eye(4)
-    cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    cam[:3, 3] = (0, 0, 0.5)
+    cloud, poses, K, cam = _two_blocks_from_above()
     valid = np.ones((480, 640), dtype=bool)
     u = int(round(600 * 0.045 / 0.45 + 320))
     valid[225:255, u - 15:u + 15] = False

@@ -269,13 +269,11 @@ class GAGraspDetector(Detector):
             again = ((np.linalg.norm(fit.poses[keep, :3, 3] - t_last, axis=1) < 0.03)
                      & (rotation_angle(R_last[None], R_w[keep]) < np.deg2rad(30.0)))
             factor = np.where(again, factor * self.config.repeat_score, factor)
-        reduced = np.zeros(len(rows))
-        reduced[keep] = factor
 
         def scored(j: np.ndarray) -> np.ndarray:
             k = keep[j]
             outline = outline_factors(cloud, fit.poses[k], fit.widths[k], fit.depths[k], self.fit, tree)
-            return rows[k, 0] * (reduced[k] * outline)
+            return rows[k, 0] * (factor[j] * outline)
 
         bound = rows[keep, 0] * factor
         if self.fit.oblique_score < 1:
